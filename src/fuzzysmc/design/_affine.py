@@ -1,0 +1,70 @@
+"""Vectorised construction of affine LMIs for cvxpy.
+
+Each LMI is L_k(v) = L0_k + sum_e v_e L_{k,e}. The coefficients are computed in NumPy and
+stacked into one sparse matrix, so cvxpy sees one matrix-vector product and cheap slices
+instead of hundreds of small matrix products to canonicalise (see benchmarks/bench_design.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["sym_basis", "AffineLMIs"]
+
+
+def sym_basis(n: int) -> np.ndarray:
+    """Basis of symmetric n x n matrices: E_e = e_a e_b^T + e_b e_a^T (a < b), e_a e_a^T.
+
+    Returns
+    -------
+    E : ndarray, shape (n(n+1)/2, n, n)
+    """
+    idx = [(a, b) for a in range(n) for b in range(a, n)]
+    E = np.zeros((len(idx), n, n))
+    for e, (a, b) in enumerate(idx):
+        E[e, a, b] = 1.0
+        E[e, b, a] = 1.0
+    return E
+
+
+class AffineLMIs:
+    """A list of symmetric affine LMIs sharing one decision vector of length ``nv``."""
+
+    def __init__(self, nv: int):
+        self.nv = nv
+        self.sizes: list[int] = []
+        self.coeffs: list[np.ndarray] = []  # each (N*N, nv)
+        self.consts: list[np.ndarray] = []  # each (N*N,)
+        self.labels: list[str] = []
+
+    def add(self, coeff: np.ndarray, const: np.ndarray, label: str) -> None:
+        """Add L(v) = const + sum_e v_e coeff[e]; ``coeff`` (nv, N, N), ``const`` (N, N)."""
+        N = const.shape[0]
+        coeff = 0.5 * (coeff + np.transpose(coeff, (0, 2, 1)))
+        const = 0.5 * (const + const.T)
+        self.sizes.append(N)
+        self.coeffs.append(coeff.reshape(self.nv, N * N).T)
+        self.consts.append(const.reshape(N * N))
+        self.labels.append(label)
+
+    def constraints(self, v, t):
+        """cvxpy constraints L_k(v) + t I <= 0 for every k, built from one stacked product."""
+        import cvxpy as cp
+
+        big = sp.csr_matrix(np.vstack(self.coeffs))
+        const = np.concatenate(self.consts)
+        expr = big @ v + const
+        out, start = [], 0
+        for N in self.sizes:
+            block = cp.reshape(expr[start : start + N * N], (N, N), order="C")
+            out.append(block + t * np.eye(N) << 0)
+            start += N * N
+        return out
+
+    def evaluate(self, v: np.ndarray) -> list[np.ndarray]:
+        """Numeric L_k(v) for every k (used only for diagnostics, not for certificates)."""
+        out = []
+        for N, Cf, c0 in zip(self.sizes, self.coeffs, self.consts, strict=True):
+            out.append((Cf @ v + c0).reshape(N, N))
+        return out

@@ -1,0 +1,75 @@
+"""Exceptions of fuzzysmc.
+
+Every exception derives from :class:`FuzzySMCError` and from the built-in it
+refines, so callers may catch either. Messages name the offending item and
+what was expected; the CLI prints them as one line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "FuzzySMCError",
+    "ConfigError",
+    "DimensionError",
+    "ModelError",
+    "SolverUnavailableError",
+    "DesignError",
+    "SimulationError",
+]
+
+
+class FuzzySMCError(Exception):
+    """Base class of every error raised by fuzzysmc."""
+
+
+class ConfigError(FuzzySMCError, ValueError):
+    """A configuration file or mapping is malformed or inconsistent.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and what is expected.
+    file : str, optional
+        The file the value came from.
+    key : str, optional
+        Dotted key of the offending value, e.g. ``model.rules[1].A``.
+    """
+
+    def __init__(self, message: str, *, file: str | None = None, key: str | None = None):
+        self.file = file
+        self.key = key
+        self.detail = message
+        super().__init__(self._compose())
+
+    def _compose(self) -> str:
+        where = []
+        if self.file:
+            where.append(str(self.file))
+        if self.key:
+            where.append(f"key '{self.key}'")
+        prefix = ": ".join(where)
+        return f"{prefix}: {self.detail}" if prefix else self.detail
+
+    def with_file(self, file: str) -> ConfigError:
+        """Return a copy of this error that names ``file``."""
+        return ConfigError(self.detail, file=file, key=self.key)
+
+
+class DimensionError(FuzzySMCError, ValueError):
+    """An array has the wrong shape; the message names it, expected and actual shape."""
+
+
+class ModelError(FuzzySMCError, ValueError):
+    """A fuzzy model cannot be evaluated, e.g. every rule weight is zero at a state."""
+
+
+class SolverUnavailableError(FuzzySMCError, ImportError):
+    """A requested LMI solver is not installed; the message names the pip package."""
+
+
+class DesignError(FuzzySMCError, RuntimeError):
+    """An LMI design could not be set up or solved (not an infeasibility verdict)."""
+
+
+class SimulationError(FuzzySMCError, RuntimeError):
+    """A simulation could not be set up (divergence is reported as a status, not raised)."""

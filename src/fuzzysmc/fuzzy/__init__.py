@@ -1,0 +1,27 @@
+"""Fuzzy layer: membership functions, rules and blending (paper eqs. (1)-(4))."""
+
+from .membership import (
+    Complement,
+    DSigmoid,
+    Gaussian,
+    Linear,
+    MembershipFunction,
+    PSigmoid,
+    Sigmoid,
+    Trapezoidal,
+    Triangular,
+)
+from .model import TSModel
+
+__all__ = [
+    "MembershipFunction",
+    "Sigmoid",
+    "PSigmoid",
+    "DSigmoid",
+    "Gaussian",
+    "Triangular",
+    "Trapezoidal",
+    "Linear",
+    "Complement",
+    "TSModel",
+]

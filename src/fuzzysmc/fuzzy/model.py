@@ -1,0 +1,283 @@
+"""Takagi-Sugeno fuzzy model: rules, normalised grades and blending (paper eqs. (1)-(4)).
+
+Shapes are documented once here and used everywhere:
+
+* ``A``: ``(r, n, n)`` stacked local state matrices A_i,
+* ``B``: ``(r, n, m)`` stacked local input matrices B_i (they may differ, the point of the paper),
+* ``premises``: ``(p,)`` state indices, the premise variables are ``z = x[premises]``,
+* ``grades[i][j]``: membership function of premise ``j`` in rule ``i`` (product t-norm).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DimensionError, ModelError
+from .membership import MembershipFunction
+
+__all__ = ["TSModel", "EncodedGrades"]
+
+
+@dataclass(frozen=True)
+class EncodedGrades:
+    """Numeric encoding of the premise part, consumed by the compiled engine.
+
+    Attributes
+    ----------
+    premises : ndarray of int64, shape (p,)
+    kind : ndarray of int64, shape (r, p)
+    params : ndarray of float64, shape (r, p, 4)
+    negate : ndarray of bool, shape (r, p)
+    """
+
+    premises: np.ndarray
+    kind: np.ndarray
+    params: np.ndarray
+    negate: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class TSModel:
+    """A Takagi-Sugeno fuzzy model with rule-dependent input matrices.
+
+    Plant rule i (1): IF z_1 is M_1^i and ... and z_p is M_p^i THEN x' = A_i x + B_i u.
+    Global model (2): x' = sum_i h_i(z) (A_i x + B_i u), with h_i = w_i / sum_j w_j and
+    w_i = prod_j M_j^i(z_j).
+
+    Parameters
+    ----------
+    A : array_like, shape (r, n, n)
+    B : array_like, shape (r, n, m)
+    premises : sequence of int, length p
+        0-based state indices of the premise variables.
+    grades : sequence of r sequences of p :class:`MembershipFunction`
+    rule_names : sequence of str, optional
+    state_names : sequence of str, optional
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    premises: tuple[int, ...]
+    grades: tuple[tuple[MembershipFunction, ...], ...]
+    rule_names: tuple[str, ...] = field(default=())
+    state_names: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        A = np.array(self.A, dtype=float)
+        B = np.array(self.B, dtype=float)
+        if A.ndim != 3 or A.shape[1] != A.shape[2]:
+            raise DimensionError(f"A: expected shape (r, n, n), got {A.shape}")
+        r, n, _ = A.shape
+        if B.ndim == 2 and r == 1:
+            B = B[None]
+        if B.ndim != 3 or B.shape[:2] != (r, n):
+            raise DimensionError(f"B: expected shape ({r}, {n}, m), got {B.shape}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise DimensionError("A, B: entries must be finite")
+        premises = tuple(int(k) for k in self.premises)
+        for k in premises:
+            if not 0 <= k < n:
+                raise DimensionError(f"premises: state index {k} out of range 0..{n - 1}")
+        grades = tuple(tuple(row) for row in self.grades)
+        if len(grades) != r or any(len(row) != len(premises) for row in grades):
+            raise DimensionError(
+                f"grades: expected {r} rules x {len(premises)} premises, "
+                f"got {[len(row) for row in grades]}"
+            )
+        A.setflags(write=False)
+        B.setflags(write=False)
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "premises", premises)
+        object.__setattr__(self, "grades", grades)
+        names = tuple(self.rule_names) or tuple(f"rule{i + 1}" for i in range(r))
+        snames = tuple(self.state_names) or tuple(f"x{i + 1}" for i in range(n))
+        if len(names) != r or len(snames) != n:
+            raise DimensionError("rule_names/state_names: wrong length")
+        object.__setattr__(self, "rule_names", names)
+        object.__setattr__(self, "state_names", snames)
+
+    # -- sizes ---------------------------------------------------------------
+    @property
+    def r(self) -> int:
+        """Number of rules."""
+        return self.A.shape[0]
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[1]
+
+    @property
+    def m(self) -> int:
+        """Number of inputs."""
+        return self.B.shape[2]
+
+    @property
+    def p(self) -> int:
+        """Number of premise variables."""
+        return len(self.premises)
+
+    # -- grades ----------------------------------------------------------------
+    def premise(self, x: np.ndarray) -> np.ndarray:
+        """Premise variables z = x[premises]; ``x`` of shape (n,) or (N, n)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1] != self.n:
+            raise DimensionError(f"x: expected last dimension {self.n}, got shape {x.shape}")
+        return x[..., list(self.premises)]
+
+    def weights(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rule weights w_i(z) = prod_j M_j^i(z_j) (product t-norm) and dw_i/dz_j.
+
+        Parameters
+        ----------
+        z : ndarray, shape (p,) or (N, p)
+
+        Returns
+        -------
+        w : ndarray, shape (r,) or (N, r)
+        dw : ndarray, shape (r, p) or (N, r, p)
+        """
+        z = np.asarray(z, dtype=float)
+        zb = np.atleast_2d(z)
+        N = zb.shape[0]
+        grade = np.empty((N, self.r, self.p))
+        dgrade = np.empty((N, self.r, self.p))
+        for i, row in enumerate(self.grades):
+            for j, mf in enumerate(row):
+                grade[:, i, j] = mf.value(zb[:, j])
+                dgrade[:, i, j] = mf.derivative(zb[:, j])
+        w = np.prod(grade, axis=2)
+        dw = np.empty_like(grade)
+        for j in range(self.p):
+            others = np.prod(np.delete(grade, j, axis=2), axis=2)
+            dw[:, :, j] = dgrade[:, :, j] * others
+        if z.ndim == 1:
+            return w[0], dw[0]
+        return w, dw
+
+    def memberships(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised grades h_i(z(x)) of eq. (2) and their exact derivatives dh_i/dz_j.
+
+        Parameters
+        ----------
+        x : ndarray, shape (n,) or (N, n)
+
+        Returns
+        -------
+        h : ndarray, shape (r,) or (N, r)
+            h_i >= 0 and sum_i h_i = 1.
+        dh_dz : ndarray, shape (r, p) or (N, r, p)
+
+        Raises
+        ------
+        ModelError
+            Where every rule weight is zero (the grades are undefined there).
+        """
+        x = np.asarray(x, dtype=float)
+        z = self.premise(x)
+        w, dw = self.weights(np.atleast_2d(z))
+        total = w.sum(axis=1)
+        bad = ~(total > 0.0)
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            xb = np.atleast_2d(x)[k]
+            zs = ", ".join(
+                f"{self.state_names[s]} = {xb[s]:.6g}" for s in self.premises
+            )
+            raise ModelError(
+                f"every rule weight is 0 at state x = {np.array2string(xb, precision=6)} "
+                f"(premises {zs}): the fuzzy model does not cover this point"
+            )
+        h = w / total[:, None]
+        dtotal = dw.sum(axis=1)  # (N, p)
+        dh = (dw - h[:, :, None] * dtotal[:, None, :]) / total[:, None, None]
+        if x.ndim == 1:
+            return h[0], dh[0]
+        return h, dh
+
+    # -- blending --------------------------------------------------------------
+    def blend(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Blended matrices A(h) = sum h_i A_i, B(h) = sum h_i B_i.
+
+        Parameters
+        ----------
+        h : ndarray, shape (r,) or (N, r)
+
+        Returns
+        -------
+        A_h : ndarray, shape (n, n) or (N, n, n)
+        B_h : ndarray, shape (n, m) or (N, n, m)
+        """
+        h = np.asarray(h, dtype=float)
+        if h.shape[-1] != self.r:
+            raise DimensionError(f"h: expected last dimension {self.r}, got shape {h.shape}")
+        return (
+            np.tensordot(h, self.A, axes=([-1], [0])),
+            np.tensordot(h, self.B, axes=([-1], [0])),
+        )
+
+    def rhs(self, x: np.ndarray, u: np.ndarray, g: np.ndarray | None = None) -> np.ndarray:
+        """T-S right-hand side, eq. (4): x' = A(h) x + B(h) (u + g).
+
+        Parameters
+        ----------
+        x : ndarray, shape (n,)
+        u : ndarray, shape (m,)
+        g : ndarray, shape (m,), optional
+            Lumped matched perturbation g(t, x, u) of eq. (4).
+        """
+        x = np.asarray(x, dtype=float)
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        if u.shape != (self.m,):
+            raise DimensionError(f"u: expected shape ({self.m},), got {u.shape}")
+        h, _ = self.memberships(x)
+        A_h, B_h = self.blend(h)
+        v = u if g is None else u + np.atleast_1d(g)
+        return A_h @ x + B_h @ v
+
+    # -- exports ---------------------------------------------------------------
+    def encode(self) -> EncodedGrades:
+        """Numeric form of the premise part for the compiled engine."""
+        kind = np.zeros((self.r, self.p), dtype=np.int64)
+        params = np.zeros((self.r, self.p, 4))
+        negate = np.zeros((self.r, self.p), dtype=np.bool_)
+        for i, row in enumerate(self.grades):
+            for j, mf in enumerate(row):
+                kind[i, j], params[i, j], negate[i, j] = mf.encode()
+        return EncodedGrades(np.array(self.premises, dtype=np.int64), kind, params, negate)
+
+    def to_statespace(self) -> list:
+        """Each local model (A_i, B_i, C = I, D = 0) as a python-control ``StateSpace``.
+
+        Raises
+        ------
+        ImportError
+            If python-control is not installed (``pip install fuzzysmc[control]``).
+        """
+        try:
+            import control
+        except ImportError as exc:  # pragma: no cover - exercised without the extra
+            raise ImportError(
+                "python-control is not installed: pip install 'fuzzysmc[control]' (package 'control')"
+            ) from exc
+        eye = np.eye(self.n)
+        return [
+            control.ss(self.A[i], self.B[i], eye, np.zeros((self.n, self.m)), name=self.rule_names[i])
+            for i in range(self.r)
+        ]
+
+    def to_dict(self) -> dict:
+        """JSON-ready description: ``{"n", "m", "r", "rules": [{"name", "A", "B"}]}``."""
+        return {
+            "n": self.n,
+            "m": self.m,
+            "r": self.r,
+            "rules": [
+                {"name": self.rule_names[i], "A": self.A[i].tolist(), "B": self.B[i].tolist()}
+                for i in range(self.r)
+            ],
+        }

@@ -1,0 +1,9 @@
+"""Plants: the protocol and the built-in plants (registered by config name)."""
+
+from .base import Plant
+from .cart_pendulum import CartPendulum, CartPendulumParams
+
+#: Built-in plants by ``[plant] type``.
+REGISTRY: dict[str, type[Plant]] = {CartPendulum.name: CartPendulum}
+
+__all__ = ["Plant", "CartPendulum", "CartPendulumParams", "REGISTRY"]
