@@ -53,7 +53,7 @@ class CartPendulumParams:
     g: float = 9.8
 
 
-@numba.njit(cache=True, fastmath=False, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def cart_pendulum_rhs(t, x, u, d, p, out):  # pragma: no cover - compiled
     """Compiled right-hand side of the corrected cart-pendulum (NOTES.md §1)."""
     M, m, f0, f1, l, J, g = p[0], p[1], p[2], p[3], p[4], p[5], p[6]

@@ -1,0 +1,193 @@
+"""Command-line interface: a thin layer over the library; ``main(argv) -> int``.
+
+Exit codes: 0 success, 1 a verdict or run that failed (infeasible/uncertified design,
+diverged simulation, failed reproduction stage), 2 bad input (one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FuzzySMCError
+
+__all__ = ["main", "console_main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="fuzzysmc", description="T-S fuzzy sliding-mode control toolkit")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    m = sub.add_parser("model", help="build the T-S model of a config and print it")
+    m.add_argument("config")
+    m.add_argument("--json", action="store_true", help="print JSON")
+
+    d = sub.add_parser("design", help="LMI design of the sliding surface, with certificate")
+    d.add_argument("config")
+    d.add_argument("--method", choices=("paper", "corrected"))
+    d.add_argument("--solver", help="clarabel (default), scs, cvxopt, mosek")
+    d.add_argument("--cross-check", metavar="SOLVER", help="solve again with SOLVER and compare")
+    d.add_argument("--save", metavar="FILE", help="write the design as JSON")
+    d.add_argument("--json", action="store_true")
+
+    s = sub.add_parser("simulate", help="simulate the closed loop with the compiled engine")
+    s.add_argument("config")
+    s.add_argument("--design", metavar="FILE", help="a design saved by 'design --save'")
+    s.add_argument("--method", choices=("paper", "corrected"), help="design method (no --design)")
+    s.add_argument("--out", metavar="DIR", required=True)
+    s.add_argument("--csv", action="store_true", help="also write trajectory.csv")
+    s.add_argument("--json", action="store_true")
+
+    r = sub.add_parser("reproduce", help="the paper's example end to end: figures and report")
+    r.add_argument("config", nargs="?", default=None)
+    r.add_argument("--config", dest="config_opt", metavar="CONFIG")
+    r.add_argument("--out", metavar="DIR", default="results")
+    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--json", action="store_true", help="print results.json")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    args = _build_parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except FuzzySMCError as exc:
+        print(f"fuzzysmc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def console_main() -> None:  # pragma: no cover - entry point
+    sys.exit(main())
+
+
+# -- commands -------------------------------------------------------------------------------
+def _cmd_model(args) -> int:
+    from .config import load_config
+
+    cfg = load_config(args.config)
+    model = cfg.model
+    if args.json:
+        print(json.dumps(model.to_dict()))
+        return 0
+    print(f"T-S model of {args.config}: n = {model.n}, m = {model.m}, r = {model.r}, "
+          f"premises {', '.join(model.state_names[k] for k in model.premises)}")
+    with np.printoptions(precision=4, suppress=True, linewidth=100):
+        for i in range(model.r):
+            print(f"\nrule {i + 1} ({model.rule_names[i]})")
+            print("A =")
+            print(model.A[i])
+            print("B =")
+            print(model.B[i])
+    if cfg.reference is not None:
+        diff = _reference_diff(model, cfg.reference)
+        print(f"\nlargest difference from [reference] ({cfg.reference['source']}): {diff:.3g}")
+    return 0
+
+
+def _reference_diff(model, ref) -> float:
+    return float(max(np.max(np.abs(model.A - ref["A"])), np.max(np.abs(model.B - ref["B"]))))
+
+
+def _design_options(cfg, args):
+    from dataclasses import replace
+
+    opts = cfg.design
+    if getattr(args, "method", None):
+        opts = replace(opts, method=args.method)
+    if getattr(args, "solver", None):
+        opts = replace(opts, solver=args.solver)
+    return opts
+
+
+def _cmd_design(args) -> int:
+    from .config import load_config
+    from .design import cross_check, design
+
+    cfg = load_config(args.config)
+    opts = _design_options(cfg, args)
+    res = design(cfg.model, opts)
+    out = res.to_dict()
+    if args.cross_check:
+        out["cross_check"] = cross_check(cfg.model, opts, args.cross_check, res)
+    if args.save:
+        res.save(args.save)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_design(res, out.get("cross_check"))
+    return 0 if res.certified else 1
+
+
+def _print_design(res, cc) -> None:
+    print(f"method {res.method}: verdict {res.verdict.upper()} (solver {res.solver}, status "
+          f"{res.status}, margin t* = {res.margin:.4g})")
+    c = res.certificate
+    if c is not None:
+        print(f"  recheck: max LMI eigenvalue {c.max_lmi_eig:.4g}, min eig X {c.min_X_eig:.4g}, "
+              f"min sv B(h) {c.min_sv_B:.4g}, min sv C B {c.min_sv_CB:.4g}, sliding max Re "
+              f"{c.sliding_max_real_eig:+.4f} ({c.grid_points} simplex points)")
+    for line in res.diagnosis:
+        print(f"  - {line}")
+    if cc:
+        print(f"  cross-check with {cc['solver']}: verdict {cc['verdict']}, margin "
+              f"{cc['margin']:.4g}, agrees: {cc['agrees']}")
+
+
+def _controller_for(cfg, design_res):
+    from .sim import smc_controller
+
+    return smc_controller(cfg.model, design_res, cfg.controller)
+
+
+def _cmd_simulate(args) -> int:
+    from .config import load_config
+    from .design import DesignResult, design
+
+    cfg = load_config(args.config)
+    if args.design:
+        res = DesignResult.load(args.design)
+    else:
+        res = design(cfg.model, _design_options(cfg, args))
+    from .sim import simulate
+
+    spec = _controller_for(cfg, res)
+    result = simulate(cfg.plant, spec, cfg.simulation, cfg.disturbance)
+    out = Path(args.out)
+    result.to_npz(out / "trajectory.npz")
+    if args.csv:
+        result.to_csv(out / "trajectory.csv")
+    summary = {"status": result.status, "message": result.message, "metrics": result.metrics,
+               "design": {"method": res.method, "verdict": res.verdict, "margin": res.margin}}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{result.status}: {result.message}")
+        for k, v in result.metrics.items():
+            print(f"  {k}: {v}")
+        print(f"wrote {out / 'trajectory.npz'}")
+    return 0 if result.success else 1
+
+
+def _cmd_reproduce(args) -> int:
+    from .analysis.reproduce import reproduce
+
+    config = args.config_opt or args.config or "examples/paper.toml"
+    return reproduce(config, out=args.out, quiet=args.quiet, print_json=args.json)
+
+
+_COMMANDS = {
+    "model": _cmd_model,
+    "design": _cmd_design,
+    "simulate": _cmd_simulate,
+    "reproduce": _cmd_reproduce,
+}

@@ -1,0 +1,337 @@
+"""TOML configuration: one file describes plant, model, design, controller and simulation.
+
+Sections (all keys are checked; an unknown key is an error):
+
+``[plant]``        ``type`` (built-in name) and ``[plant.params]``;
+``[model]``        ``source`` = "sdc" | "jacobian" | "matrices", ``premises`` (state names such as
+                   "x1"), ``[[model.rules]]`` with ``name``, ``point`` (sdc/jacobian) or ``A``, ``B``
+                   (matrices), and ``memberships`` (one per premise);
+``[reference]``    optional printed matrices to compare against (``A``, ``B`` lists per rule);
+``[design]``       :class:`fuzzysmc.design.DesignOptions` fields;
+``[controller]``   :class:`fuzzysmc.control.ControllerOptions` fields;
+``[simulation]``   :class:`fuzzysmc.sim.SimulationOptions` fields and ``[simulation.disturbance]``.
+
+Numbers may be written as arithmetic strings (``"pi/3"``). Every error is a
+:class:`~fuzzysmc.errors.ConfigError` naming the file, the key and what is expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_matrix, as_vector, eval_number
+from .control.options import ControllerOptions
+from .design.result import DesignOptions
+from .errors import ConfigError, DimensionError, ModelError
+from .fuzzy.membership import CONSTRUCTORS, Complement, MembershipFunction
+from .fuzzy.model import TSModel
+from .modeling.linearize import linearize, sdc_model
+from .plants import REGISTRY, Plant
+from .sim.disturbance import Disturbance, disturbance_from_config
+from .sim.options import SimulationOptions
+
+__all__ = ["Config", "load_config", "config_from_dict", "build_model"]
+
+SECTIONS = ("plant", "model", "reference", "design", "controller", "simulation", "compare",
+            "campaign")
+MODEL_SOURCES = ("sdc", "jacobian", "matrices")
+
+
+@dataclass(frozen=True, eq=False)
+class Config:
+    """A loaded, validated configuration.
+
+    Attributes
+    ----------
+    path : str
+    plant : Plant or None
+        None when the model is given as matrices with no plant (the T-S model is then the plant).
+    model : TSModel
+    reference : dict or None
+        ``{"A": (r, n, n), "B": (r, n, m)}`` printed matrices to compare against.
+    design : DesignOptions
+    controller : ControllerOptions
+    simulation : SimulationOptions
+    disturbance : Disturbance
+    raw : dict
+        The parsed TOML.
+    """
+
+    path: str
+    plant: Plant | None
+    model: TSModel
+    reference: dict | None
+    design: DesignOptions
+    controller: ControllerOptions
+    simulation: SimulationOptions
+    disturbance: Disturbance
+    raw: dict = field(default_factory=dict)
+    sections: tuple[str, ...] = ()
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and validate a TOML config; every problem raises :class:`ConfigError` naming ``path``."""
+    path = str(path)
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("cannot read config: no such file", file=path) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read config ({exc.strerror})", file=path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"not valid TOML ({exc})", file=path) from None
+    try:
+        return config_from_dict(raw, path=path)
+    except ConfigError as exc:
+        raise exc.with_file(path) from None
+
+
+def config_from_dict(raw: dict, *, path: str = "<dict>") -> Config:
+    """Validate a parsed config mapping (see the module docstring for the sections)."""
+    unknown = sorted(set(raw) - set(SECTIONS))
+    if unknown:
+        raise ConfigError(f"unknown section; expected one of {', '.join(SECTIONS)}", key=unknown[0])
+    if "model" not in raw:
+        raise ConfigError("missing section [model]", key="model")
+    plant = _plant(raw.get("plant"))
+    model = build_model(raw["model"], plant)
+    reference = _reference(raw.get("reference"), model)
+    design = _options(DesignOptions, raw.get("design", {}), "design")
+    controller = _options(ControllerOptions, raw.get("controller", {}), "controller",
+                          nested=("rho0",))
+    sim_raw = dict(raw.get("simulation", {}))
+    _expect_table(sim_raw, "simulation")
+    dist_raw = sim_raw.pop("disturbance", None)
+    simulation = _options(SimulationOptions, sim_raw, "simulation", nested=("x0",))
+    if simulation.x0 is not None and len(simulation.x0) != model.n:
+        raise ConfigError(
+            f"expected {model.n} entries (one per state), got {len(simulation.x0)}",
+            key="simulation.x0",
+        )
+    disturbance = disturbance_from_config(dist_raw, m=model.m, r=model.r)
+    return Config(
+        path=path, plant=plant, model=model, reference=reference, design=design,
+        controller=controller, simulation=simulation, disturbance=disturbance, raw=raw,
+        sections=tuple(raw),
+    )
+
+
+# -- helpers --------------------------------------------------------------------------------
+def _expect_table(value: Any, key: str) -> dict:
+    if not isinstance(value, dict):
+        raise ConfigError("expected a table", key=key)
+    return value
+
+
+def _check_keys(table: dict, allowed: tuple[str, ...], key: str) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(
+                f"unknown key; expected one of {', '.join(allowed)}", key=f"{key}.{k}"
+            )
+
+
+def _options(cls, table: dict, key: str, *, nested: tuple[str, ...] = ()):
+    """Build a frozen options dataclass from a table, converting and checking each field."""
+    _expect_table(table, key)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _check_keys(table, tuple(fields), key)
+    kwargs = {}
+    for name, value in table.items():
+        f = fields[name]
+        kwargs[name] = _convert(value, f, f"{key}.{name}", name in nested)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc), key=key) from None
+
+
+def _convert(value: Any, f: dataclasses.Field, key: str, is_vector: bool):
+    default = f.default if f.default is not dataclasses.MISSING else None
+    if is_vector:
+        return tuple(as_vector(value, key=key))
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"expected true or false, got {value!r}", key=key)
+        return value
+    if isinstance(default, int) and not isinstance(default, bool):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"expected an integer, got {value!r}", key=key)
+        return value
+    if isinstance(default, float) or (default is None and not isinstance(value, str)):
+        if value is None:
+            return None
+        return eval_number(value, key=key)
+    if isinstance(default, str) or default is None:
+        if not isinstance(value, str):
+            raise ConfigError(f"expected a string, got {value!r}", key=key)
+        return value
+    return value
+
+
+def _plant(table: dict | None) -> Plant | None:
+    if table is None:
+        return None
+    _expect_table(table, "plant")
+    _check_keys(table, ("type", "params"), "plant")
+    if "type" not in table:
+        raise ConfigError(f"missing; expected one of {', '.join(REGISTRY)}", key="plant.type")
+    name = table["type"]
+    if name not in REGISTRY:
+        raise ConfigError(
+            f"unknown plant {name!r}; expected one of {', '.join(REGISTRY)}", key="plant.type"
+        )
+    cls = REGISTRY[name]
+    params_table = _expect_table(table.get("params", {}), "plant.params")
+    names = tuple(f.name for f in dataclasses.fields(cls.Params))
+    _check_keys(params_table, names, "plant.params")
+    values = {k: eval_number(v, key=f"plant.params.{k}") for k, v in params_table.items()}
+    return cls(cls.Params(**values))
+
+
+def _state_index(name: Any, n: int, key: str, names: tuple[str, ...]) -> int:
+    if isinstance(name, str) and name in names:
+        return names.index(name)
+    raise ConfigError(
+        f"premise {name!r} is not a state; expected one of {', '.join(names)}", key=key
+    )
+
+
+def _membership(spec: Any, key: str, rule_grades: dict[str, list], j: int) -> MembershipFunction:
+    _expect_table(spec, key)
+    kind = spec.get("type")
+    if kind == "complement":
+        _check_keys(spec, ("type", "rule", "of"), key)
+        if "rule" in spec:
+            other = spec["rule"]
+            if other not in rule_grades:
+                raise ConfigError(
+                    f"complement of unknown or later rule {other!r}; expected an earlier rule name",
+                    key=f"{key}.rule",
+                )
+            return Complement(rule_grades[other][j])
+        if "of" in spec:
+            return Complement(_membership(spec["of"], f"{key}.of", rule_grades, j))
+        raise ConfigError("complement needs 'rule' (an earlier rule's name) or 'of'", key=key)
+    if kind not in CONSTRUCTORS:
+        raise ConfigError(
+            f"unknown membership type {kind!r}; expected one of "
+            f"{', '.join([*CONSTRUCTORS, 'complement'])}",
+            key=f"{key}.type",
+        )
+    _check_keys(spec, ("type", "params"), key)
+    ctor, pnames = CONSTRUCTORS[kind]
+    params = as_vector(spec.get("params"), key=f"{key}.params")
+    if params.size != len(pnames):
+        raise ConfigError(
+            f"{kind} takes {len(pnames)} parameters [{', '.join(pnames)}], got {params.size}",
+            key=f"{key}.params",
+        )
+    try:
+        return ctor(*params)
+    except ValueError as exc:
+        raise ConfigError(str(exc), key=f"{key}.params") from None
+
+
+def build_model(table: dict, plant: Plant | None) -> TSModel:
+    """Build the T-S model of a ``[model]`` table: rules from the plant (sdc/jacobian) or matrices.
+
+    With ``source = "sdc"`` rule i is (A(x*_i), B(x*_i)) of the plant's SDC form; with
+    ``jacobian`` the Jacobian linearisation at x*_i; with ``matrices`` the given A_i, B_i.
+    """
+    _expect_table(table, "model")
+    _check_keys(table, ("source", "premises", "rules", "jacobian_method"), "model")
+    source = table.get("source", "sdc")
+    if source not in MODEL_SOURCES:
+        raise ConfigError(f"expected one of {', '.join(MODEL_SOURCES)}, got {source!r}",
+                          key="model.source")
+    if source != "matrices" and plant is None:
+        raise ConfigError(f"source {source!r} needs a [plant] section", key="model.source")
+    rules = table.get("rules")
+    if not isinstance(rules, list) or not rules:
+        raise ConfigError("expected at least one [[model.rules]] table", key="model.rules")
+    if plant is not None:
+        n, m = plant.n, plant.m
+        state_names = plant.state_names
+    else:
+        first = _expect_table(rules[0], "model.rules[0]")
+        if "A" not in first or "B" not in first:
+            raise ConfigError("matrices model needs A and B", key="model.rules[0]")
+        A0 = as_matrix(first["A"], key="model.rules[0].A")
+        n = A0.shape[0]
+        m = as_matrix(first["B"], key="model.rules[0].B", rows=n).shape[1]
+        state_names = tuple(f"x{i + 1}" for i in range(n))
+    premises_raw = table.get("premises")
+    if not isinstance(premises_raw, list) or not premises_raw:
+        raise ConfigError("expected a non-empty list of state names such as [\"x1\"]",
+                          key="model.premises")
+    premises = tuple(
+        _state_index(name, n, f"model.premises[{k}]", state_names)
+        for k, name in enumerate(premises_raw)
+    )
+    A_list, B_list, grades, names = [], [], [], []
+    rule_grades: dict[str, list] = {}
+    allowed = ("name", "memberships", "A", "B") if source == "matrices" else (
+        "name", "memberships", "point")
+    for i, rule in enumerate(rules):
+        key = f"model.rules[{i}]"
+        _expect_table(rule, key)
+        _check_keys(rule, allowed, key)
+        name = str(rule.get("name", f"rule{i + 1}"))
+        if source == "matrices":
+            for k in ("A", "B"):
+                if k not in rule:
+                    raise ConfigError("missing matrix", key=f"{key}.{k}")
+            A_i = as_matrix(rule["A"], key=f"{key}.A", rows=n, cols=n)
+            B_i = as_matrix(rule["B"], key=f"{key}.B", rows=n, cols=m)
+        else:
+            if "point" not in rule:
+                raise ConfigError(f"missing operating point ({n} numbers)", key=f"{key}.point")
+            point = as_vector(rule["point"], key=f"{key}.point", length=n)
+            if source == "sdc":
+                A_i, B_i = sdc_model(plant, point)
+            else:
+                A_i, B_i = linearize(plant, point, method=table.get("jacobian_method", "auto"))
+        specs = rule.get("memberships")
+        if not isinstance(specs, list) or len(specs) != len(premises):
+            raise ConfigError(
+                f"expected a list of {len(premises)} membership(s), one per premise",
+                key=f"{key}.memberships",
+            )
+        row = [_membership(s, f"{key}.memberships[{j}]", rule_grades, j) for j, s in enumerate(specs)]
+        rule_grades[name] = row
+        A_list.append(A_i)
+        B_list.append(B_i)
+        grades.append(tuple(row))
+        names.append(name)
+    try:
+        return TSModel(np.array(A_list), np.array(B_list), premises, tuple(grades), tuple(names),
+                       state_names)
+    except (DimensionError, ModelError) as exc:
+        raise ConfigError(str(exc), key="model") from None
+
+
+def _reference(table: dict | None, model: TSModel) -> dict | None:
+    if table is None:
+        return None
+    _expect_table(table, "reference")
+    _check_keys(table, ("A", "B", "source"), "reference")
+    out = {"source": str(table.get("source", ""))}
+    for k, cols in (("A", model.n), ("B", model.m)):
+        mats = table.get(k)
+        if not isinstance(mats, list) or len(mats) != model.r:
+            raise ConfigError(f"expected {model.r} matrices (one per rule)", key=f"reference.{k}")
+        out[k] = np.array(
+            [as_matrix(M, key=f"reference.{k}[{i}]", rows=model.n, cols=cols)
+             for i, M in enumerate(mats)]
+        )
+    return out

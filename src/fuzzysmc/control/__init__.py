@@ -1,0 +1,13 @@
+"""Control layer: the adaptive fuzzy SMC (20)-(22) and its options."""
+
+from .options import ControllerOptions
+from .smc import AdaptiveSMCLaw, spectral_norm, switching_function
+from .surface import premise_rate_matrix
+
+__all__ = [
+    "ControllerOptions",
+    "AdaptiveSMCLaw",
+    "switching_function",
+    "spectral_norm",
+    "premise_rate_matrix",
+]

@@ -1,0 +1,19 @@
+"""Simulation layer: the compiled closed-loop engine, its NumPy reference, results, metrics."""
+
+from .disturbance import Disturbance, disturbance_from_config
+from .engine import ControllerSpec, feedback_controller, prepare, run, simulate, smc_controller
+from .options import SimulationOptions
+from .result import SimulationResult
+
+__all__ = [
+    "Disturbance",
+    "disturbance_from_config",
+    "ControllerSpec",
+    "smc_controller",
+    "feedback_controller",
+    "prepare",
+    "run",
+    "simulate",
+    "SimulationOptions",
+    "SimulationResult",
+]

@@ -1,0 +1,473 @@
+"""Compiled closed-loop kernel: plant + controller + adaptive states, fixed-step RK4/Euler.
+
+Everything the inner loop touches is allocated once before the loop; the loop itself
+allocates nothing. The plant enters as a numba-compiled ``rhs(t, x, u, d, p, out)``
+(first-class function argument; the kernel is specialised and cached per plant).
+
+Controller kinds (``ci[0]``): 0 adaptive fuzzy SMC, law (21) with adaptive laws (22);
+1 PDC / linear state feedback u = -sum_i h_i K_i x.
+C'x modes (``ci[1]``): 0 exact, 1 robust (bound of (25)), 2 none.
+Switching (``ci[2]``): 0 sign, 1 sat, 2 tanh.
+Float options ``cf``: gamma0, gamma1, epsilon, boundary layer, dead zone, leakage, rho_max, umax.
+
+Status codes: 0 completed, 1 diverged (not finite), 2 diverged (bound exceeded),
+3 failed (C B singular or zero total rule weight).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..fuzzy._compiled import eval_grades
+
+__all__ = ["run_kernel", "STATUS"]
+
+STATUS = {0: "completed", 1: "diverged", 2: "diverged", 3: "failed"}
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _lu_factor(M, LU, piv):  # pragma: no cover - compiled
+    """In-place LU with partial pivoting of the small square M into LU; False if singular."""
+    m = M.shape[0]
+    scale = 0.0
+    for a in range(m):
+        for b in range(m):
+            LU[a, b] = M[a, b]
+            scale = max(scale, abs(M[a, b]))
+    for k in range(m):
+        best, arg = abs(LU[k, k]), k
+        for a in range(k + 1, m):
+            if abs(LU[a, k]) > best:
+                best, arg = abs(LU[a, k]), a
+        piv[k] = arg
+        if not best > 1e-14 * scale or scale == 0.0:
+            return False
+        if arg != k:
+            for b in range(m):
+                tmp = LU[k, b]
+                LU[k, b] = LU[arg, b]
+                LU[arg, b] = tmp
+        for a in range(k + 1, m):
+            LU[a, k] /= LU[k, k]
+            for b in range(k + 1, m):
+                LU[a, b] -= LU[a, k] * LU[k, b]
+    return True
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _lu_solve(LU, piv, b):  # pragma: no cover - compiled
+    """Solve in place LU x = b (b overwritten with x)."""
+    m = LU.shape[0]
+    for k in range(m):
+        if piv[k] != k:
+            tmp = b[k]
+            b[k] = b[piv[k]]
+            b[piv[k]] = tmp
+    for a in range(m):
+        for k in range(a):
+            b[a] -= LU[a, k] * b[k]
+    for a in range(m - 1, -1, -1):
+        for k in range(a + 1, m):
+            b[a] -= LU[a, k] * b[k]
+        b[a] /= LU[a, a]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _norm_mm(M):  # pragma: no cover - compiled
+    """||M||: |M| (1x1), exact spectral norm (2x2), Frobenius (m > 2), as in control.smc."""
+    m = M.shape[0]
+    if m == 1:
+        return abs(M[0, 0])
+    if m == 2:
+        k00 = M[0, 0] * M[0, 0] + M[1, 0] * M[1, 0]
+        k11 = M[0, 1] * M[0, 1] + M[1, 1] * M[1, 1]
+        k01 = M[0, 0] * M[0, 1] + M[1, 0] * M[1, 1]
+        tr = k00 + k11
+        det = k00 * k11 - k01 * k01
+        disc = max(tr * tr / 4.0 - det, 0.0)
+        return math.sqrt(tr / 2.0 + math.sqrt(disc))
+    s = 0.0
+    for a in range(m):
+        for b in range(m):
+            s += M[a, b] * M[a, b]
+    return math.sqrt(s)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _disturbance(t, h, dsin, dstep, noise, nhold, nch, d):  # pragma: no cover - compiled
+    """d(t, h): sinusoids (rule-weighted when rule >= 0), steps and held noise."""
+    for a in range(d.shape[0]):
+        d[a] = 0.0
+    for q in range(dsin.shape[0]):
+        rule = int(dsin[q, 1])
+        wgt = 1.0 if rule < 0 else h[rule]
+        d[int(dsin[q, 0])] += wgt * dsin[q, 2] * math.sin(dsin[q, 3] * t + dsin[q, 4])
+    for q in range(dstep.shape[0]):
+        if t >= dstep[q, 1]:
+            d[int(dstep[q, 0])] += dstep[q, 2]
+    if noise.shape[0] > 1:
+        k = min(int(t / nhold), noise.shape[0] - 1)
+        d[nch] += noise[k]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _switch(s, kind, width):  # pragma: no cover - compiled
+    if kind == 0:
+        if s > 0.0:
+            return 1.0
+        if s < 0.0:
+            return -1.0
+        return 0.0
+    if kind == 1:
+        return min(max(s / width, -1.0), 1.0)
+    return math.tanh(s / width)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover - compiled
+    """Evaluate the control law at (x, rho); fills u, rhod, S, h. Returns (status, saturated).
+
+    ``md`` = (A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg) and ``ws`` the scratch
+    arrays are tuples so the function stays inlinable (a call with ~45 array arguments costs
+    ~1 us in reference counting).
+    """
+    A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md
+    gv, gd, w, dw, Ah, Bh, GB, M, Y, C, CB, LU, piv, Ax, Wx, vm, qm, zd, hd, dB, dM, T = ws
+    r, n, m = B.shape
+    p = prem.shape[0]
+    if not eval_grades(x, prem, ukind, uprem, upar, uidx, uneg, gv, gd, w, dw, h, dh):
+        return 3, False
+    umax = cf[7]
+    if ci[0] == 1:
+        # PDC / linear state feedback: u = -sum_i h_i K_i x
+        sat = False
+        for a in range(m):
+            acc = 0.0
+            for i in range(r):
+                for b in range(n):
+                    acc += h[i] * K[i, a, b] * x[b]
+            ua = -acc
+            if ua > umax or ua < -umax:
+                sat = True
+                ua = min(max(ua, -umax), umax)
+            u[a] = ua
+            S[a] = 0.0
+        rhod[0] = 0.0
+        rhod[1] = 0.0
+        return 0, sat
+    # blended A(h), B(h)
+    for a in range(n):
+        for b in range(n):
+            acc = 0.0
+            for i in range(r):
+                acc += h[i] * A[i, a, b]
+            Ah[a, b] = acc
+        for b in range(m):
+            acc = 0.0
+            for i in range(r):
+                acc += h[i] * B[i, a, b]
+            Bh[a, b] = acc
+    # GB = G B(h); M = B^T G B; Y = B^T W; C = M^-1 Y
+    for a in range(n):
+        for b in range(m):
+            acc = 0.0
+            for k in range(n):
+                acc += G[a, k] * Bh[k, b]
+            GB[a, b] = acc
+    for a in range(m):
+        for b in range(m):
+            acc = 0.0
+            for k in range(n):
+                acc += Bh[k, a] * GB[k, b]
+            M[a, b] = acc
+        for b in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += Bh[k, a] * W[k, b]
+            Y[a, b] = acc
+    if not _lu_factor(M, LU, piv):
+        return 3, False
+    for b in range(n):
+        for a in range(m):
+            vm[a] = Y[a, b]
+        _lu_solve(LU, piv, vm)
+        for a in range(m):
+            C[a, b] = vm[a]
+    # S = C x, CB = C B(h), v = C A(h) x
+    xn2 = 0.0
+    for a in range(n):
+        acc = 0.0
+        for b in range(n):
+            acc += Ah[a, b] * x[b]
+        Ax[a] = acc
+        xn2 += x[a] * x[a]
+    xn = math.sqrt(xn2)
+    Sn2 = 0.0
+    for a in range(m):
+        s_acc = 0.0
+        v_acc = 0.0
+        for b in range(n):
+            s_acc += C[a, b] * x[b]
+            v_acc += C[a, b] * Ax[b]
+        S[a] = s_acc
+        vm[a] = v_acc
+        Sn2 += s_acc * s_acc
+        for b in range(m):
+            acc = 0.0
+            for k in range(n):
+                acc += C[a, k] * Bh[k, b]
+            CB[a, b] = acc
+    Sn = math.sqrt(Sn2)
+    cbn = _norm_mm(CB)
+    phi = cbn * (rho[0] + rho[1] * xn) + cf[2]
+    cmode = ci[1]
+    if cmode != 2:
+        # h' = (dh/dz) z', z' = Z x; B' = sum h_i' B_i; M' = B'^T G B + B^T G B'
+        for j in range(p):
+            acc = 0.0
+            for b in range(n):
+                acc += Z[j, b] * x[b]
+            zd[j] = acc
+        hn2 = 0.0
+        for i in range(r):
+            acc = 0.0
+            for j in range(p):
+                acc += dh[i, j] * zd[j]
+            hd[i] = acc
+            hn2 += acc * acc
+        if cmode == 0:
+            for a in range(n):
+                for b in range(m):
+                    acc = 0.0
+                    for i in range(r):
+                        acc += hd[i] * B[i, a, b]
+                    dB[a, b] = acc
+            for a in range(m):
+                for b in range(m):
+                    acc = 0.0
+                    for k in range(n):
+                        acc += dB[k, a] * GB[k, b] + GB[k, a] * dB[k, b]
+                    dM[a, b] = acc
+            for a in range(n):
+                acc = 0.0
+                for b in range(n):
+                    acc += W[a, b] * x[b]
+                Wx[a] = acc
+            for a in range(m):
+                acc = 0.0
+                for k in range(n):
+                    acc += dB[k, a] * Wx[k]
+                for b in range(m):
+                    acc -= dM[a, b] * S[b]
+                qm[a] = acc
+            _lu_solve(LU, piv, qm)
+            for a in range(m):
+                vm[a] += qm[a]
+        else:
+            # ||N||^2 = sum_i ||M^-1 (B_i^T W - (B_i^T G B + B^T G B_i) C)||_F^2
+            nn2 = 0.0
+            for i in range(r):
+                for a in range(m):
+                    for b in range(m):
+                        acc = 0.0
+                        for k in range(n):
+                            acc += B[i, k, a] * GB[k, b] + GB[k, a] * B[i, k, b]
+                        dM[a, b] = acc
+                for b in range(n):
+                    for a in range(m):
+                        acc = 0.0
+                        for k in range(n):
+                            acc += B[i, k, a] * W[k, b]
+                        for c in range(m):
+                            acc -= dM[a, c] * C[c, b]
+                        qm[a] = acc
+                    _lu_solve(LU, piv, qm)
+                    for a in range(m):
+                        T[a, b] = qm[a]
+                        nn2 += qm[a] * qm[a]
+            phi += math.sqrt(nn2) * math.sqrt(hn2) * xn
+    for a in range(m):
+        vm[a] += phi * _switch(S[a], ci[2], cf[3])
+    if not _lu_factor(CB, LU, piv):
+        return 3, False
+    _lu_solve(LU, piv, vm)
+    sat = False
+    for a in range(m):
+        ua = -vm[a]
+        if ua > umax or ua < -umax:
+            sat = True
+            ua = min(max(ua, -umax), umax)
+        u[a] = ua
+    if Sn > cf[4]:
+        rhod[0] = cf[0] * Sn * cbn
+        rhod[1] = cf[1] * Sn * cbn * xn
+    else:
+        rhod[0] = 0.0
+        rhod[1] = 0.0
+    for k in range(2):
+        rhod[k] -= cf[5] * rho[k]
+        if rho[k] >= cf[6] and rhod[k] > 0.0:
+            rhod[k] = 0.0
+    return 0, sat
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg, cf, ci,
+               dsin, dstep, noise, nhold, nch, need_h, x0, rho0, dt, nsteps, method,
+               hold_steps, rec_every, div_bound, band, settle_level,
+               t_out, x_out, u_out, S_out, rho_out, h_out, metrics):  # pragma: no cover
+    """Integrate the closed loop; returns (status, records written, event time, step count).
+
+    ``metrics`` (8,) receives: IAE = int sum|x_i| dt, ISE = int sum x_i^2 dt, energy =
+    int sum u_i^2 dt, total variation of u, max |u_i|, last time max|S_i| > band (-1: never),
+    last time ||x|| > settle_level (-1: never), number of saturated steps.
+    All integrals are left Riemann sums on the integration grid.
+    """
+    r, n, m = B.shape
+    p = prem.shape[0]
+    U = ukind.shape[0]
+    # -- scratch, allocated once --
+    gv = np.empty(U)
+    gd = np.empty(U)
+    w = np.empty(r)
+    dw = np.empty((r, p))
+    h = np.empty(r)
+    dh = np.empty((r, p))
+    hs = np.empty(r)
+    dhs = np.empty((r, p))
+    Ah = np.empty((n, n))
+    Bh = np.empty((n, m))
+    GB = np.empty((n, m))
+    M = np.empty((m, m))
+    Y = np.empty((m, n))
+    C = np.empty((m, n))
+    CB = np.empty((m, m))
+    LU = np.empty((m, m))
+    piv = np.empty(m, dtype=np.int64)
+    Ax = np.empty(n)
+    Wx = np.empty(n)
+    vm = np.empty(m)
+    qm = np.empty(m)
+    zd = np.empty(p)
+    hd = np.empty(r)
+    dB = np.empty((n, m))
+    dM = np.empty((m, m))
+    T = np.empty((m, n))
+    md = (A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg)
+    ws = (gv, gd, w, dw, Ah, Bh, GB, M, Y, C, CB, LU, piv, Ax, Wx, vm, qm, zd, hd, dB, dM, T)
+    x = x0.copy()
+    rho = rho0.copy()
+    xs = np.empty(n)
+    rs = np.empty(2)
+    u = np.zeros(m)
+    u_prev = np.zeros(m)
+    d = np.zeros(m)
+    rhod = np.zeros(2)
+    S = np.zeros(m)
+    kx = np.empty((4, n))
+    kr = np.empty((4, 2))
+    for q in range(metrics.shape[0]):
+        metrics[q] = 0.0
+    metrics[5] = -1.0
+    metrics[6] = -1.0
+    nrec = 0
+    stages = 4 if method == 0 else 1
+    ca = (0.0, 0.5, 0.5, 1.0)
+    cw = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+    for k in range(nsteps + 1):
+        t = k * dt
+        # controller at the step start (held for hold_steps steps when sampled)
+        if hold_steps <= 1 or k % hold_steps == 0:
+            status, sat = _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S)
+            if status != 0:
+                return status, nrec, t, k
+            if sat:
+                metrics[7] += 1.0
+        # step-start bookkeeping
+        xn2 = 0.0
+        sabs = 0.0
+        for a in range(n):
+            xn2 += x[a] * x[a]
+        for a in range(m):
+            sabs = max(sabs, abs(S[a]))
+            metrics[4] = max(metrics[4], abs(u[a]))
+        if sabs > band:
+            metrics[5] = t
+        if math.sqrt(xn2) > settle_level:
+            metrics[6] = t
+        if k % rec_every == 0:
+            t_out[nrec] = t
+            for a in range(n):
+                x_out[nrec, a] = x[a]
+            for a in range(m):
+                u_out[nrec, a] = u[a]
+                S_out[nrec, a] = S[a]
+            rho_out[nrec, 0] = rho[0]
+            rho_out[nrec, 1] = rho[1]
+            for i in range(r):
+                h_out[nrec, i] = h[i]
+            nrec += 1
+        if k == nsteps:
+            break
+        for a in range(n):
+            metrics[0] += dt * abs(x[a])
+            metrics[1] += dt * x[a] * x[a]
+        for a in range(m):
+            metrics[2] += dt * u[a] * u[a]
+            if k > 0:
+                metrics[3] += abs(u[a] - u_prev[a])
+            u_prev[a] = u[a]
+        # integration stages
+        for s in range(stages):
+            ts = t + ca[s] * dt
+            if s == 0:
+                for a in range(n):
+                    xs[a] = x[a]
+                rs[0] = rho[0]
+                rs[1] = rho[1]
+                for i in range(r):
+                    hs[i] = h[i]
+            else:
+                for a in range(n):
+                    xs[a] = x[a] + ca[s] * dt * kx[s - 1, a]
+                rs[0] = rho[0] + ca[s] * dt * kr[s - 1, 0]
+                rs[1] = rho[1] + ca[s] * dt * kr[s - 1, 1]
+                if hold_steps <= 1:
+                    status, sat = _controller(xs, rs, md, cf, ci, ws, hs, dhs, u, rhod, S)
+                    if status != 0:
+                        return status, nrec, ts, k
+                elif need_h:
+                    if not eval_grades(xs, prem, ukind, uprem, upar, uidx, uneg, gv, gd, w, dw,
+                                       hs, dhs):
+                        return 3, nrec, ts, k
+            _disturbance(ts, hs, dsin, dstep, noise, nhold, nch, d)
+            rhs(ts, xs, u, d, plant_p, kx[s])
+            kr[s, 0] = rhod[0]
+            kr[s, 1] = rhod[1]
+        # combine
+        if stages == 4:
+            for a in range(n):
+                x[a] += dt * (cw[0] * kx[0, a] + cw[1] * kx[1, a] + cw[2] * kx[2, a]
+                              + cw[3] * kx[3, a])
+            for q in range(2):
+                rho[q] += dt * (cw[0] * kr[0, q] + cw[1] * kr[1, q] + cw[2] * kr[2, q]
+                                + cw[3] * kr[3, q])
+        else:
+            for a in range(n):
+                x[a] += dt * kx[0, a]
+            rho[0] += dt * kr[0, 0]
+            rho[1] += dt * kr[0, 1]
+        for q in range(2):
+            if rho[q] > cf[6]:
+                rho[q] = cf[6]
+        # divergence
+        for a in range(n):
+            if not math.isfinite(x[a]):
+                return 1, nrec, t + dt, k + 1
+        for a in range(n):
+            if abs(x[a]) > div_bound:
+                return 2, nrec, t + dt, k + 1
+    return 0, nrec, nsteps * dt, nsteps

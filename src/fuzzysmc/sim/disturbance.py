@@ -1,0 +1,178 @@
+"""Disturbances d(t, h) acting with the input: sinusoids, steps and seeded noise.
+
+The paper's "g(t, x) = [0.1 sin t, 0.05 sin t]^T" is two-dimensional for a one-input plant
+(NOTES.md §2). Two readings are offered as presets:
+
+* ``paper-input`` (the default of examples/paper.toml): d(t) = 0.1 sin t acting with u, a force
+  on the cart; the simplest physical reading.
+* ``paper-rulewise``: rule-wise matched disturbances, 0.1 sin t in rule 1 and 0.05 sin t in
+  rule 2, blended by the grades: d = h_1 0.1 sin t + h_2 0.05 sin t.
+
+Components are data (arrays), so the compiled engine evaluates them without Python:
+
+* sinusoid: (channel, rule, amplitude, omega, phase): amplitude sin(omega t + phase), times
+  h_rule when rule >= 0;
+* step: (channel, time, amplitude): amplitude for t >= time;
+* noise: Gaussian, standard deviation ``std``, held constant over ``hold`` seconds, drawn from
+  ``numpy.random.default_rng(seed)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import eval_number
+from ..errors import ConfigError
+
+__all__ = ["Disturbance", "disturbance_from_config", "PRESETS"]
+
+PRESETS = ("paper-input", "paper-rulewise", "none")
+
+
+@dataclass(frozen=True, eq=False)
+class Disturbance:
+    """Disturbance components.
+
+    Attributes
+    ----------
+    sinusoids : ndarray, shape (K, 5)
+        Rows (channel, rule, amplitude, omega, phase); rule = -1 for none.
+    steps : ndarray, shape (L, 3)
+        Rows (channel, time, amplitude).
+    noise_std, noise_hold : float
+    noise_seed : int
+    noise_channel : int
+    label : str
+    """
+
+    sinusoids: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    steps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    noise_std: float = 0.0
+    noise_hold: float = 0.01
+    noise_seed: int = 0
+    noise_channel: int = 0
+    label: str = "none"
+
+    def noise_samples(self, horizon: float) -> np.ndarray:
+        """The held noise values for [0, horizon] (length ceil(horizon / hold) + 2)."""
+        if self.noise_std <= 0:
+            return np.zeros(1)
+        count = int(np.ceil(horizon / self.noise_hold)) + 2
+        return self.noise_std * np.random.default_rng(self.noise_seed).standard_normal(count)
+
+    def scaled(self, factor: float, label: str | None = None) -> Disturbance:
+        """Every amplitude multiplied by ``factor``."""
+        s = self.sinusoids.copy()
+        s[:, 2] *= factor
+        st = self.steps.copy()
+        st[:, 2] *= factor
+        return Disturbance(s, st, self.noise_std * factor, self.noise_hold, self.noise_seed,
+                           self.noise_channel, label or f"{factor:g} x {self.label}")
+
+    def evaluate(self, t: float, h: np.ndarray, m: int, noise: np.ndarray) -> np.ndarray:
+        """d(t, h) in NumPy (the reference of the compiled evaluation)."""
+        d = np.zeros(m)
+        for ch, rule, amp, om, ph in self.sinusoids:
+            w = 1.0 if rule < 0 else h[int(rule)]
+            d[int(ch)] += w * amp * np.sin(om * t + ph)
+        for ch, t0, amp in self.steps:
+            if t >= t0:
+                d[int(ch)] += amp
+        if self.noise_std > 0:
+            k = min(int(t / self.noise_hold), noise.size - 1)
+            d[self.noise_channel] += noise[k]
+        return d
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label,
+            "sinusoids": self.sinusoids.tolist(),
+            "steps": self.steps.tolist(),
+            "noise": {"std": self.noise_std, "hold": self.noise_hold, "seed": self.noise_seed,
+                      "channel": self.noise_channel},
+        }
+
+
+def _preset(name: str, r: int) -> list[list[float]]:
+    if name == "paper-input":
+        return [[0, -1, 0.1, 1.0, 0.0]]
+    if name == "paper-rulewise":
+        if r != 2:
+            raise ConfigError("paper-rulewise needs a 2-rule model",
+                              key="simulation.disturbance.preset")
+        return [[0, 0, 0.1, 1.0, 0.0], [0, 1, 0.05, 1.0, 0.0]]
+    return []
+
+
+def disturbance_from_config(table: dict | None, *, m: int, r: int) -> Disturbance:
+    """Build a :class:`Disturbance` from ``[simulation.disturbance]`` (None: no disturbance)."""
+    key = "simulation.disturbance"
+    if table is None:
+        return Disturbance()
+    if not isinstance(table, dict):
+        raise ConfigError("expected a table", key=key)
+    allowed = ("preset", "scale", "sinusoids", "steps", "noise")
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"unknown key; expected one of {', '.join(allowed)}", key=f"{key}.{k}")
+    preset = table.get("preset", "none")
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}",
+                          key=f"{key}.preset")
+    sins = _preset(preset, r)
+    for i, s in enumerate(table.get("sinusoids", [])):
+        k = f"{key}.sinusoids[{i}]"
+        _only(s, ("channel", "rule", "amplitude", "omega", "phase"), k)
+        sins.append([
+            _channel(s.get("channel", 1), m, f"{k}.channel"),
+            _rule(s.get("rule", 0), r, f"{k}.rule"),
+            eval_number(s.get("amplitude", 0.0), key=f"{k}.amplitude"),
+            eval_number(s.get("omega", 1.0), key=f"{k}.omega"),
+            eval_number(s.get("phase", 0.0), key=f"{k}.phase"),
+        ])
+    steps = []
+    for i, s in enumerate(table.get("steps", [])):
+        k = f"{key}.steps[{i}]"
+        _only(s, ("channel", "time", "amplitude"), k)
+        steps.append([
+            _channel(s.get("channel", 1), m, f"{k}.channel"),
+            eval_number(s.get("time", 0.0), key=f"{k}.time"),
+            eval_number(s.get("amplitude", 0.0), key=f"{k}.amplitude"),
+        ])
+    noise = table.get("noise", {})
+    _only(noise, ("std", "hold", "seed", "channel"), f"{key}.noise")
+    std = eval_number(noise.get("std", 0.0), key=f"{key}.noise.std")
+    hold = eval_number(noise.get("hold", 0.01), key=f"{key}.noise.hold")
+    if std < 0 or hold <= 0:
+        raise ConfigError("expected std >= 0 and hold > 0", key=f"{key}.noise")
+    seed = noise.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise ConfigError("expected an integer", key=f"{key}.noise.seed")
+    dist = Disturbance(
+        np.array(sins, dtype=float).reshape(-1, 5), np.array(steps, dtype=float).reshape(-1, 3),
+        std, hold, seed, _channel(noise.get("channel", 1), m, f"{key}.noise.channel"), preset,
+    )
+    scale = eval_number(table.get("scale", 1.0), key=f"{key}.scale")
+    return dist.scaled(scale, preset if scale == 1.0 else None) if scale != 1.0 else dist
+
+
+def _only(table, allowed, key):
+    if not isinstance(table, dict):
+        raise ConfigError("expected a table", key=key)
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"unknown key; expected one of {', '.join(allowed)}", key=f"{key}.{k}")
+
+
+def _channel(value, m: int, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= m:
+        raise ConfigError(f"expected an input number 1..{m}, got {value!r}", key=key)
+    return value - 1
+
+
+def _rule(value, r: int, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= r:
+        raise ConfigError(f"expected 0 (no rule weighting) or a rule number 1..{r}", key=key)
+    return value - 1

@@ -1,0 +1,50 @@
+"""Closed-loop metrics, from the accumulators of the compiled kernel.
+
+Definitions (all on the integration grid, left Riemann sums):
+
+* ``reaching_time``: first time after which max_i |S_i(t)| <= ``reaching_band`` for the rest
+  of the run (0 if never outside; None if outside at the end, or for non-SMC controllers);
+* ``settling_time``: first time after which ||x(t)|| <= ``settling_fraction`` ||x(0)|| (2 %);
+  None if not settled by the end;
+* ``iae`` = int sum_i |x_i| dt, ``ise`` = int sum_i x_i^2 dt;
+* ``control_energy`` = int sum_i u_i^2 dt; ``max_abs_u`` = max_t,i |u_i|;
+* ``chattering_index`` = total variation of u (sum over steps of sum_i |u_i(t_k+1) - u_i(t_k)|)
+  divided by the horizon: the chattering per second;
+* ``rho_final`` = [rho0_hat, rho1_hat] at the end; ``saturated_fraction`` = share of
+  controller updates where |u_i| hit umax.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["metrics_from_kernel", "METRIC_KEYS"]
+
+METRIC_KEYS = ("reaching_time", "settling_time", "final_state_norm", "max_abs_u", "iae", "ise",
+               "control_energy", "chattering_index", "rho_final", "saturated_fraction")
+
+
+def metrics_from_kernel(acc: np.ndarray, *, x_final: np.ndarray, rho_final: np.ndarray,
+                        t_end: float, dt: float, completed: bool, is_smc: bool,
+                        updates: int) -> dict:
+    """Metric dictionary from the kernel accumulators ``acc`` (8,)."""
+
+    def last_out_to_time(last: float):
+        if last < 0:
+            return 0.0
+        if not completed or last >= t_end - 0.5 * dt:
+            return None
+        return float(last + dt)
+
+    return {
+        "reaching_time": last_out_to_time(acc[5]) if is_smc else None,
+        "settling_time": last_out_to_time(acc[6]),
+        "final_state_norm": float(np.linalg.norm(x_final)),
+        "max_abs_u": float(acc[4]),
+        "iae": float(acc[0]),
+        "ise": float(acc[1]),
+        "control_energy": float(acc[2]),
+        "chattering_index": float(acc[3] / t_end) if t_end > 0 else 0.0,
+        "rho_final": [float(rho_final[0]), float(rho_final[1])],
+        "saturated_fraction": float(acc[7] / max(updates, 1)),
+    }

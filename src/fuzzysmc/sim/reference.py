@@ -1,0 +1,97 @@
+"""Slow pure-NumPy reference of the engine's step, for tests only (never for users' runs).
+
+It reuses nothing of the compiled kernel: grades come from :class:`TSModel`, the law from
+:class:`fuzzysmc.control.smc.AdaptiveSMCLaw`, the plant from ``plant.f`` and linear algebra
+from :func:`numpy.linalg.solve`. Same algorithm (fixed-step RK4/Euler, controller evaluated at
+every stage for continuous control, held for sampled-data control).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..control.smc import AdaptiveSMCLaw, LawOutput
+from ..control.surface import require_premise_rates
+from ..plants.base import Plant
+from ..plants.ts_plant import TSPlant
+from .disturbance import Disturbance
+from .engine import ControllerSpec
+from .options import SimulationOptions
+
+__all__ = ["simulate_reference"]
+
+
+def _feedback_law(spec: ControllerSpec):
+    def law(t, x, rho):
+        h, _ = spec.model.memberships(x)
+        u = -np.tensordot(h, spec.K, axes=1) @ x
+        sat = bool(np.any(np.abs(u) > spec.options.umax))
+        u = np.clip(u, -spec.options.umax, spec.options.umax)
+        return LawOutput(u=u, rho_dot=np.zeros(2), S=np.zeros(spec.model.m), h=h, cb_norm=1.0,
+                         saturated=sat)
+
+    return law
+
+
+def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: SimulationOptions,
+                       disturbance: Disturbance | None = None, *, x0=None,
+                       n_steps: int | None = None) -> dict:
+    """Run the reference loop; returns arrays ``t, x, u, S, rho, h`` at every step.
+
+    Parameters
+    ----------
+    n_steps : int, optional
+        Number of steps (default: the full horizon).
+    """
+    model = spec.model
+    plant = plant if plant is not None else TSPlant(model)
+    dist = disturbance or Disturbance()
+    noise = dist.noise_samples(sim.horizon)
+    if spec.kind == "smc":
+        Z = require_premise_rates(model, spec.options.cdot)
+        law = AdaptiveSMCLaw(model, spec.G, spec.W, spec.options, Z).evaluate
+    else:
+        law = _feedback_law(spec)
+    dt = sim.step
+    steps = sim.n_steps if n_steps is None else n_steps
+    hold = max(1, int(round(spec.options.sample_period / dt))) if spec.options.sample_period else 1
+    x = np.array(sim.x0 if x0 is None else x0, dtype=float)
+    rho = np.array(spec.options.rho0, dtype=float)
+    out = {k: [] for k in ("t", "x", "u", "S", "rho", "h")}
+    held = None
+    rk4 = sim.method == "rk4"
+    a = (0.0, 0.5, 0.5, 1.0)
+    wts = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+    for k in range(steps + 1):
+        t = k * dt
+        if hold == 1 or k % hold == 0:
+            held = law(t, x, rho)
+        for key, val in (("t", t), ("x", x.copy()), ("u", held.u), ("S", held.S),
+                         ("rho", rho.copy()), ("h", held.h)):
+            out[key].append(val)
+        if k == steps:
+            break
+        kx, kr = [], []
+        for s in range(4 if rk4 else 1):
+            ts = t + a[s] * dt
+            if s == 0:
+                xs, rs, ev = x, rho, held
+            else:
+                xs = x + a[s] * dt * kx[-1]
+                rs = rho + a[s] * dt * kr[-1]
+                ev = law(ts, xs, rs) if hold == 1 else held
+            h_s = ev.h if hold == 1 else (
+                model.memberships(xs)[0] if s > 0 else held.h)
+            d = dist.evaluate(ts, h_s, model.m, noise)
+            kx.append(np.asarray(plant.f(ts, xs, ev.u, d), dtype=float))
+            kr.append(ev.rho_dot.copy())
+        if rk4:
+            x = x + dt * sum(w * kk for w, kk in zip(wts, kx, strict=True))
+            rho = rho + dt * sum(w * kk for w, kk in zip(wts, kr, strict=True))
+        else:
+            x = x + dt * kx[0]
+            rho = rho + dt * kr[0]
+        rho = np.minimum(rho, spec.options.rho_max)
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > sim.divergence_bound:
+            break
+    return {k: np.array(v) for k, v in out.items()}

@@ -1,0 +1,91 @@
+"""Simulation results: arrays, status and metrics, with atomic NPZ/CSV export."""
+
+from __future__ import annotations
+
+import io
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._io import write_bytes_atomic, write_text_atomic
+
+__all__ = ["SimulationResult"]
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of a closed-loop simulation (a failed run is returned and explained, not raised).
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+    x : ndarray (N, n)
+    u : ndarray (N, m)
+        Input applied from each recorded time on (after saturation).
+    S : ndarray (N, m)
+        Switching function S = C(h) x (zeros for non-SMC controllers).
+    rho : ndarray (N, 2)
+        Adaptive gains (rho0_hat, rho1_hat).
+    h : ndarray (N, r)
+        Normalised grades used by the controller.
+    status : {"completed", "diverged", "failed"}
+    message : str
+    t_end : float
+        Time the run stopped (horizon, or the divergence time).
+    metrics : dict
+        See :func:`fuzzysmc.sim.metrics.metrics_from_kernel`.
+    label : str
+    state_names, input_names : tuple of str
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    S: np.ndarray
+    rho: np.ndarray
+    h: np.ndarray
+    status: str
+    message: str
+    t_end: float
+    metrics: dict
+    label: str = ""
+    state_names: tuple = ()
+    state_units: tuple = ()
+    input_names: tuple = ()
+    input_units: tuple = ()
+    info: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when the run reached the horizon."""
+        return self.status == "completed"
+
+    def to_npz(self, path: str | os.PathLike) -> None:
+        """Write arrays t, x, u, S, rho, h (and status) to ``path`` atomically."""
+        buf = io.BytesIO()
+        np.savez(buf, t=self.t, x=self.x, u=self.u, S=self.S, rho=self.rho, h=self.h,
+                 status=np.array(self.status))
+        write_bytes_atomic(path, buf.getvalue())
+
+    def to_csv(self, path: str | os.PathLike) -> None:
+        """Write one row per recorded sample with a header, atomically."""
+        cols = (["t"] + [f"x{i + 1}" for i in range(self.x.shape[1])]
+                + [f"u{i + 1}" for i in range(self.u.shape[1])]
+                + [f"S{i + 1}" for i in range(self.S.shape[1])] + ["rho0", "rho1"]
+                + [f"h{i + 1}" for i in range(self.h.shape[1])])
+        data = np.column_stack([self.t, self.x, self.u, self.S, self.rho, self.h])
+        buf = io.StringIO()
+        np.savetxt(buf, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+        write_text_atomic(path, buf.getvalue())
+
+    def plot(self, path: str | os.PathLike | None = None):
+        """Quick look: states, input, S and gains against time; saved to ``path`` if given."""
+        from ._plot import plot_result
+
+        return plot_result(self, path)
+
+    def summary(self) -> dict:
+        """Status, message, end time and metrics as a JSON-ready dict."""
+        return {"status": self.status, "message": self.message, "t_end": self.t_end,
+                "metrics": self.metrics}
