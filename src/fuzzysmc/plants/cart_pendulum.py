@@ -160,11 +160,12 @@ def _symbolic_jacobian():
         ]
     )
     X = sp.Matrix([x1, x2, x3, x4])
-    jx = sp.lambdify((x1, x2, x3, x4, u, M, m, f0, f1, l, J, g), f.jacobian(X), "numpy")
-    ju = sp.lambdify((x1, x2, x3, x4, u, M, m, f0, f1, l, J, g), f.jacobian(sp.Matrix([u])), "numpy")
+    jx = sp.lambdify((x1, x2, x3, x4, u, d, M, m, f0, f1, l, J, g), f.jacobian(X), "numpy")
+    ju = sp.lambdify((x1, x2, x3, x4, u, d, M, m, f0, f1, l, J, g), f.jacobian(sp.Matrix([u])),
+                     "numpy")
 
     def jac(x, uu, p):
-        args = (*np.asarray(x, float), float(np.asarray(uu).reshape(-1)[0]), *p)
+        args = (*np.asarray(x, float), float(np.asarray(uu).reshape(-1)[0]), 0.0, *p)
         return np.array(jx(*args), dtype=float), np.array(ju(*args), dtype=float).reshape(4, 1)
 
     _JAC_CACHE["f"] = jac

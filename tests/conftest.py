@@ -1,0 +1,68 @@
+"""Shared fixtures. Reference values cite their source where they are used."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_TOML = ROOT / "examples" / "paper.toml"
+
+# Printed in the paper, Section 4 ("The model parameters are given as ..."), 4 decimals.
+PAPER_A1 = np.array([[0, 1, 0, 0], [29.2529, -0.3149, 0, 44.1811], [0, 0, 0, 1],
+                     [-1.2637, 0.0136, 0, -16.7096]])
+PAPER_A2 = np.array([[0, 1, 0, 0], [22.0587, -0.2872, 0, 20.1425], [0, 0, 0, 1],
+                     [-0.4765, 0.0062, 0, -15.2361]])
+PAPER_B1 = np.array([[0], [-1.9280], [0], [0.7292]])
+PAPER_B2 = np.array([[0], [-0.8790], [0], [0.6649]])
+
+
+@pytest.fixture(scope="session")
+def paper_config():
+    from fuzzysmc.config import load_config
+
+    return load_config(PAPER_TOML)
+
+
+@pytest.fixture(scope="session")
+def corrected_design(paper_config):
+    from fuzzysmc.design import design
+
+    return design(paper_config.model, paper_config.design)
+
+
+@pytest.fixture(scope="session")
+def paper_design(paper_config):
+    from dataclasses import replace
+
+    from fuzzysmc.design import design
+
+    return design(paper_config.model, replace(paper_config.design, method="paper"))
+
+
+def random_ts(seed: int, r: int = 2, n: int = 3, m: int = 2, *, stabilisable: bool = True,
+              chain: bool = False):
+    """A seeded random T-S model on premise x1 with sigmoid grades (complementary for r = 2)."""
+    from fuzzysmc.fuzzy import Complement, Gaussian, Sigmoid, TSModel
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(r, n, n))
+    B = rng.normal(size=(r, n, m))
+    if chain:
+        # x1' = x2 in every rule, so the premise rate z' = x2 is known (exact C'x possible)
+        A[:, 0, :] = 0.0
+        A[:, 0, 1] = 1.0
+        B[:, 0, :] = 0.0
+    if not stabilisable:
+        # an unstable mode that no input reaches, the same in every rule
+        A[:, 0, :] = 0.0
+        A[:, 0, 0] = 1.0
+        B[:, 0, :] = 0.0
+    if r == 2:
+        s = Sigmoid(3.0, 0.0)
+        grades = ((s,), (Complement(s),))
+    else:
+        grades = tuple((Gaussian(1.0, c),) for c in np.linspace(-2, 2, r))
+    return TSModel(A, B, (0,), grades)

@@ -1,0 +1,188 @@
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import random_ts
+from fuzzysmc.control import ControllerOptions
+from fuzzysmc.design import DesignOptions, design
+from fuzzysmc.sim import Disturbance, SimulationOptions, simulate, smc_controller
+from fuzzysmc.sim.reference import simulate_reference
+
+
+def _compare(plant, spec, sim, dist, steps):
+    sim = replace(sim, horizon=steps * sim.step, record_every=1)
+    fast = simulate(plant, spec, sim, dist)
+    ref = simulate_reference(plant, spec, sim, dist)
+    n = min(len(fast.t), len(ref["t"]))
+    assert n == steps + 1
+    scale = 1 + np.max(np.abs(ref["x"]))
+    assert np.max(np.abs(fast.x[:n] - ref["x"][:n])) / scale < 1e-11
+    assert np.max(np.abs(fast.u[:n] - ref["u"][:n])) / (1 + np.max(np.abs(ref["u"]))) < 1e-12
+    assert np.max(np.abs(fast.rho[:n] - ref["rho"][:n])) < 1e-12
+    assert np.max(np.abs(fast.h[:n] - ref["h"][:n])) < 1e-12
+    return fast
+
+
+def test_compiled_equals_reference_paper_loop(paper_config, corrected_design):
+    c = paper_config
+    for cdot in ("exact", "robust"):
+        spec = smc_controller(c.model, corrected_design, replace(c.controller, cdot=cdot))
+        _compare(c.plant, spec, c.simulation, c.disturbance, 1500)
+
+
+def test_compiled_equals_reference_options(paper_config, corrected_design):
+    c = paper_config
+    opts = replace(c.controller, switching="sat", boundary_layer=0.05, deadzone=1e-3, leakage=0.01,
+                   rho_max=0.5, umax=40.0, sample_period=1e-3)
+    spec = smc_controller(c.model, corrected_design, opts)
+    dist = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0], [0, 1, 0.05, 1.0, 0.0]]),
+                       np.array([[0, 0.05, 0.2]]), 0.05, 0.01, 3, 0)
+    _compare(c.plant, spec, replace(c.simulation, method="euler"), dist, 1200)
+
+
+@pytest.mark.parametrize("cdot", ["exact", "robust"])
+def test_compiled_equals_reference_random_m2(cdot):
+    model = random_ts(11, r=2, n=3, m=2, chain=True)
+    res = design(model, DesignOptions())
+    assert res.certified
+    # a continuous switching function: once on the surface, sgn(S) would turn round-off
+    # into O(dt * phi) jumps and the two implementations could not be compared bit-near
+    spec = smc_controller(model, res, ControllerOptions(epsilon=0.2, gamma0=0.5, gamma1=0.5,
+                                                        cdot=cdot, switching="sat",
+                                                        boundary_layer=0.02))
+    sim = SimulationOptions(x0=(0.5, -0.3, 0.2), step=1e-3)
+    dist = Disturbance(np.array([[0, -1, 0.1, 2.0, 0.0], [1, -1, 0.05, 1.0, 0.3]]))
+    _compare(None, spec, sim, dist, 800)
+
+
+def test_deterministic(paper_config, corrected_design):
+    c = paper_config
+    spec = smc_controller(c.model, corrected_design, c.controller)
+    sim = replace(c.simulation, horizon=0.5)
+    a, b = simulate(c.plant, spec, sim, c.disturbance), simulate(c.plant, spec, sim, c.disturbance)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and a.metrics == b.metrics
+
+
+def _smooth_loop(paper_config, corrected_design):
+    c = paper_config
+    opts = replace(c.controller, switching="tanh", boundary_layer=0.5)
+    return c.plant, smc_controller(c.model, corrected_design, opts)
+
+
+def test_rk4_convergence_order(paper_config, corrected_design):
+    plant, spec = _smooth_loop(paper_config, corrected_design)
+    base = SimulationOptions(x0=(0.3, 0.0, 0.2, 0.0), horizon=1.0, record_every=1)
+    finals = {}
+    for dt in (4e-3, 2e-3, 1e-3, 2.5e-4):
+        r = simulate(plant, spec, replace(base, step=dt), Disturbance())
+        finals[dt] = r.x[-1]
+    errs = [np.linalg.norm(finals[dt] - finals[2.5e-4]) for dt in (4e-3, 2e-3, 1e-3)]
+    slope = np.polyfit(np.log([4e-3, 2e-3, 1e-3]), np.log(errs), 1)[0]
+    assert 3.5 < slope < 4.6
+
+
+def test_agrees_with_solve_ivp_on_smooth_variant(paper_config, corrected_design):
+    from scipy.integrate import solve_ivp
+
+    from fuzzysmc.control.smc import AdaptiveSMCLaw
+    from fuzzysmc.control.surface import premise_rate_matrix
+
+    plant, spec = _smooth_loop(paper_config, corrected_design)
+    law = AdaptiveSMCLaw(spec.model, spec.G, spec.W, spec.options, premise_rate_matrix(spec.model))
+
+    def f(t, y):
+        out = law.evaluate(t, y[:4], y[4:])
+        return np.concatenate([plant.f(t, y[:4], out.u, [0.0]), out.rho_dot])
+
+    x0 = np.array([0.3, 0.0, 0.2, 0.0])
+    sol = solve_ivp(f, (0, 1.0), np.concatenate([x0, [0, 0]]), rtol=1e-10, atol=1e-12,
+                    method="DOP853")
+    r = simulate(plant, spec, SimulationOptions(x0=tuple(x0), horizon=1.0, step=1e-3),
+                 Disturbance())
+    assert np.max(np.abs(r.x[-1] - sol.y[:4, -1])) < 1e-8
+
+
+def test_paper_example_converges_with_corrected_design(paper_config, corrected_design):
+    c = paper_config
+    r = simulate(c.plant, smc_controller(c.model, corrected_design, c.controller), c.simulation,
+                 c.disturbance)
+    assert r.status == "completed"
+    m = r.metrics
+    assert m["reaching_time"] is not None and m["reaching_time"] < 3.0
+    assert np.linalg.norm(r.x[-1]) < 1e-2
+    assert np.all(np.isfinite(r.rho)) and np.max(r.rho) < 10
+
+
+def test_paper_surface_does_not_converge(paper_config, paper_design):
+    c = paper_config
+    r = simulate(c.plant, smc_controller(c.model, paper_design, c.controller), c.simulation,
+                 c.disturbance)
+    # NOTES.md §3: unstable sliding motion on the paper's surface
+    assert r.status == "diverged" or np.linalg.norm(r.x[-1]) > 1.0
+
+
+def test_lyapunov_v2_non_increasing(paper_config, corrected_design):
+    # T-S plant (4) with matched disturbance g = 0.1 sin t: ||g|| <= rho0 = 0.1, rho1 = 0.
+    c = paper_config
+    opts = replace(c.controller, gamma0=0.5, gamma1=0.5, rho0=(0.0, 0.0))
+    spec = smc_controller(c.model, corrected_design, opts)
+    dist = Disturbance(np.array([[0, -1, 0.1, 1.0, 0.0]]))
+    sim = SimulationOptions(x0=(0.4, 0.0, 0.2, 0.0), horizon=3.0, step=1e-4, record_every=1)
+    r = simulate(None, spec, sim, dist)
+    rho_true = (0.1, 0.0)
+    V2 = 0.5 * np.sum(r.S**2, axis=1) + sum(
+        (r.rho[:, k] - rho_true[k]) ** 2 / (2 * g) for k, g in enumerate((0.5, 0.5)))
+    increase = np.max(np.maximum.accumulate(V2[::-1])[::-1][1:] - V2[:-1])
+    # V2' = -eps ||S|| <= 0 (28): non-increasing up to the discretisation of sgn(S)
+    # (|S| chatters at O(dt * phi) once on the surface; per step < 1e-6, cumulated < 1 %)
+    assert np.max(np.diff(V2)) < 1e-6
+    assert increase < 1e-2 * V2[0]
+    reach = int(np.argmax(np.abs(r.S[:, 0]) < 1e-3))
+    assert reach > 10 and np.all(np.diff(V2[:reach]) < 1e-12)
+    assert V2[-1] < V2[0]
+
+
+def test_divergence_reported(paper_config, paper_design):
+    c = paper_config
+    spec = smc_controller(c.model, paper_design, c.controller)
+    r = simulate(c.plant, spec, replace(c.simulation, divergence_bound=5.0), c.disturbance)
+    assert r.status == "diverged" and "bound" in r.message
+    assert r.t_end < c.simulation.horizon and np.all(np.isfinite(r.x))
+
+
+def test_result_exports(tmp_path, paper_config, corrected_design):
+    c = paper_config
+    r = simulate(c.plant, smc_controller(c.model, corrected_design, c.controller),
+                 replace(c.simulation, horizon=0.2), c.disturbance)
+    r.to_npz(tmp_path / "t.npz")
+    r.to_csv(tmp_path / "t.csv")
+    data = np.load(tmp_path / "t.npz")
+    assert set(data.files) >= {"t", "x", "u", "S", "rho", "h"}
+    assert np.array_equal(data["x"], r.x)
+    assert (tmp_path / "t.csv").read_text().startswith("t,x1")
+    fig = r.plot(tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    assert fig is not None
+
+
+def test_cdot_exact_needs_premise_rates():
+    from fuzzysmc.errors import ConfigError
+
+    model = random_ts(2, r=2, n=3, m=2)
+    res = design(model, DesignOptions())
+    spec = smc_controller(model, res, ControllerOptions(cdot="exact"))
+    with pytest.raises(ConfigError, match="controller.cdot"):
+        simulate(None, spec, SimulationOptions(x0=(0.1, 0.1, 0.1)))
+
+
+def test_m2_reaches_surface_in_both_components():
+    model = random_ts(11, r=2, n=3, m=2, chain=True)
+    res = design(model, DesignOptions())
+    assert res.certified
+    spec = smc_controller(model, res, ControllerOptions(epsilon=0.5, gamma0=0.5, gamma1=0.5))
+    sim = SimulationOptions(x0=(0.5, -0.3, 0.2), step=1e-4, horizon=8.0, reaching_band=1e-2)
+    r = simulate(None, spec, sim, Disturbance(np.array([[0, -1, 0.05, 1.0, 0.0]])))
+    assert r.status == "completed"
+    assert r.metrics["reaching_time"] is not None
+    assert np.max(np.abs(r.S[-100:])) < 1e-2

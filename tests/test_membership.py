@@ -1,0 +1,69 @@
+import numpy as np
+import pytest
+
+from fuzzysmc.fuzzy import (
+    Complement,
+    DSigmoid,
+    Gaussian,
+    Linear,
+    PSigmoid,
+    Sigmoid,
+    Trapezoidal,
+    Triangular,
+)
+
+MFS = [
+    Sigmoid(2.0, 0.3),
+    PSigmoid(7, -np.pi / 24, -7, np.pi / 24),
+    DSigmoid(5, -1, 5, 1),
+    Gaussian(0.7, 0.2),
+    Triangular(-1, 0.2, 1.5),
+    Trapezoidal(-2, -1, 0.5, 2),
+    Linear(-1, 2),
+    Complement(PSigmoid(7, -np.pi / 24, -7, np.pi / 24)),
+]
+
+
+@pytest.mark.parametrize("mf", MFS, ids=lambda m: type(m).__name__)
+def test_derivative_matches_central_differences(mf):
+    # avoid the kinks of the piecewise-linear ones
+    z = np.linspace(-2.9, 2.9, 997) + 1e-3
+    h = 1e-6
+    fd = (mf.value(z + h) - mf.value(z - h)) / (2 * h)
+    assert np.max(np.abs(fd - mf.derivative(z))) < 1e-6
+
+
+@pytest.mark.parametrize("mf", MFS, ids=lambda m: type(m).__name__)
+def test_values_in_unit_interval(mf):
+    v = mf.value(np.linspace(-50, 50, 2001))
+    assert np.all(v >= 0) and np.all(v <= 1)
+
+
+def test_paper_m1_formula():
+    # M1 of the paper, Section 4, written out literally.
+    z = np.linspace(-np.pi, np.pi, 501)
+    literal = (1 - 1 / (1 + np.exp(-7 * (z - np.pi / 24)))) / (1 + np.exp(-7 * (z + np.pi / 24)))
+    mf = PSigmoid(7, -np.pi / 24, -7, np.pi / 24)
+    assert np.max(np.abs(mf.value(z) - literal)) < 1e-15
+    assert np.allclose(Complement(mf).value(z), 1 - literal, atol=1e-15)
+
+
+def test_compiled_membership_equals_numpy():
+    from fuzzysmc.fuzzy._compiled import mf_eval
+
+    z = np.linspace(-3, 3, 301) + 1e-4
+    for mf in MFS:
+        code, par, neg = mf.encode()
+        vals = np.array([mf_eval(code, *par, zz) for zz in z])
+        v, d = vals[:, 0], vals[:, 1]
+        if neg:
+            v, d = 1 - v, -d
+        assert np.allclose(v, mf.value(z), atol=1e-14, rtol=0)
+        assert np.allclose(d, mf.derivative(z), atol=1e-12, rtol=0)
+
+
+def test_invalid_parameters_rejected():
+    with pytest.raises(ValueError, match="trimf"):
+        Triangular(1, 0, 2)
+    with pytest.raises(ValueError, match="sigma"):
+        Gaussian(0.0, 1.0)
