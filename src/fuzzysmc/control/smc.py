@@ -48,10 +48,10 @@ def spectral_norm(M: np.ndarray) -> float:
     if m == 1:
         return float(abs(M[0, 0]))
     if m == 2:
-        K = M.T @ M
-        tr, det = K[0, 0] + K[1, 1], K[0, 0] * K[1, 1] - K[0, 1] * K[1, 0]
-        disc = max(tr * tr / 4 - det, 0.0)
-        return float(np.sqrt(tr / 2 + np.sqrt(disc)))
+        # well-conditioned closed form (no cancellation when M is close to I):
+        # sigma_max = (sqrt((a+d)^2 + (c-b)^2) + sqrt((a-d)^2 + (b+c)^2)) / 2
+        a, b, c, d = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+        return float(0.5 * (np.hypot(a + d, c - b) + np.hypot(a - d, b + c)))
     return float(np.linalg.norm(M, "fro"))
 
 

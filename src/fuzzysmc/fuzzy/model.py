@@ -10,7 +10,6 @@ Shapes are documented once here and used everywhere:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -82,13 +82,8 @@ def _norm_mm(M):  # pragma: no cover - compiled
     if m == 1:
         return abs(M[0, 0])
     if m == 2:
-        k00 = M[0, 0] * M[0, 0] + M[1, 0] * M[1, 0]
-        k11 = M[0, 1] * M[0, 1] + M[1, 1] * M[1, 1]
-        k01 = M[0, 0] * M[0, 1] + M[1, 0] * M[1, 1]
-        tr = k00 + k11
-        det = k00 * k11 - k01 * k01
-        disc = max(tr * tr / 4.0 - det, 0.0)
-        return math.sqrt(tr / 2.0 + math.sqrt(disc))
+        a0, b0, c0, d0 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+        return 0.5 * (math.hypot(a0 + d0, c0 - b0) + math.hypot(a0 - d0, b0 + c0))
     s = 0.0
     for a in range(m):
         for b in range(m):

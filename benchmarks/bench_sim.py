@@ -1,0 +1,65 @@
+"""Simulation benchmark: the paper loop (RK4, step 1e-4, 10 s) through the general engine and
+the NumPy reference loop, in the same run.
+
+Run: .venv/bin/python benchmarks/bench_sim.py [--json] [--repeats N] [--ref-steps K]
+Medians of N runs; compile time (first call) reported separately. The reference loop is
+timed over K steps (it runs at tens of microseconds per step).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from fuzzysmc.config import load_config
+from fuzzysmc.design import design
+from fuzzysmc.sim import smc_controller
+from fuzzysmc.sim.engine import prepare, run
+from fuzzysmc.sim.reference import simulate_reference
+
+CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--ref-steps", type=int, default=2000)
+    args = ap.parse_args()
+    cfg = load_config(CONFIG)
+    res = design(cfg.model, cfg.design)
+    spec = smc_controller(cfg.model, res, cfg.controller)
+    loop = prepare(cfg.plant, spec, cfg.simulation, cfg.disturbance)
+    t0 = time.perf_counter()
+    run(loop)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        run(loop)
+        times.append(time.perf_counter() - t0)
+    engine = statistics.median(times) / loop.n_steps * 1e9
+    ref_times = []
+    for _ in range(max(1, args.repeats // 2)):
+        t0 = time.perf_counter()
+        simulate_reference(cfg.plant, spec, replace(cfg.simulation), cfg.disturbance,
+                           n_steps=args.ref_steps)
+        ref_times.append(time.perf_counter() - t0)
+    reference = statistics.median(ref_times) / args.ref_steps * 1e9
+    out = {
+        "engine_ns_per_step": engine,
+        "reference_ns_per_step": reference,
+        "ratio": reference / engine,
+        "steps": loop.n_steps,
+        "first_call_s": first,
+        "first_call_minus_run_s": first - statistics.median(times),
+    }
+    print(json.dumps(out) if args.json else "\n".join(f"{k}: {v:.4g}" for k, v in out.items()))
+
+
+if __name__ == "__main__":
+    main()
