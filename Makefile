@@ -15,12 +15,8 @@ $(STAMP): pyproject.toml constraints.txt
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# Until `fuzzysmc reproduce` lands: the model, both designs and the paper's simulation.
 reproduce: $(STAMP)
-	$(BIN)/fuzzysmc model examples/paper.toml
-	-$(BIN)/fuzzysmc design examples/paper.toml --method paper
-	$(BIN)/fuzzysmc design examples/paper.toml --method corrected --save results/design.json
-	$(BIN)/fuzzysmc simulate examples/paper.toml --design results/design.json --out results --csv
+	$(BIN)/fuzzysmc reproduce examples/paper.toml --out results
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

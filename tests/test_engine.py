@@ -189,3 +189,17 @@ def test_m2_reaches_surface_in_both_components():
     assert r.status == "completed"
     assert r.metrics["reaching_time"] is not None
     assert np.max(np.abs(r.S[-100:])) < 1e-2
+
+
+def test_specialised_kernel_equals_generic(paper_config, corrected_design):
+    from fuzzysmc.sim.engine import prepare, run
+
+    c = paper_config
+    sim = replace(c.simulation, horizon=0.3, record_every=1)
+    for cdot in ("exact", "robust", "none"):
+        spec = smc_controller(c.model, corrected_design, replace(c.controller, cdot=cdot))
+        fast = run(prepare(c.plant, spec, sim, c.disturbance))
+        generic = run(prepare(c.plant, spec, sim, c.disturbance, specialise=False))
+        assert fast.status == generic.status == "completed"
+        assert np.max(np.abs(fast.x - generic.x)) < 1e-12
+        assert np.max(np.abs(fast.u - generic.u)) < 1e-9

@@ -47,6 +47,12 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--csv", action="store_true", help="also write trajectory.csv")
     s.add_argument("--json", action="store_true")
 
+    r = sub.add_parser("reproduce", help="the paper's example end to end: figures and report")
+    r.add_argument("config", nargs="?", default=None)
+    r.add_argument("--config", dest="config_opt", metavar="CONFIG")
+    r.add_argument("--out", metavar="DIR", default="results")
+    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--json", action="store_true", help="print results.json")
     return p
 
 
@@ -172,8 +178,16 @@ def _cmd_simulate(args) -> int:
     return 0 if result.success else 1
 
 
+def _cmd_reproduce(args) -> int:
+    from .analysis.reproduce import reproduce
+
+    config = args.config_opt or args.config or "examples/paper.toml"
+    return reproduce(config, out=args.out, quiet=args.quiet, print_json=args.json)
+
+
 _COMMANDS = {
     "model": _cmd_model,
     "design": _cmd_design,
     "simulate": _cmd_simulate,
+    "reproduce": _cmd_reproduce,
 }

@@ -1,8 +1,8 @@
 """Vectorised construction of affine LMIs for cvxpy.
 
-Each LMI is L_k(v) = L0_k + sum_e v_e L_{k,e}. The coefficients are computed in NumPy and
-stacked into one sparse matrix, so cvxpy sees one matrix-vector product and cheap slices
-instead of hundreds of small matrix products to canonicalise (see benchmarks/bench_design.py).
+Each LMI is L_k(v) = L0_k + sum_e v_e L_{k,e}. The coefficients are computed in NumPy, so
+cvxpy sees one sparse matrix-vector product per LMI instead of many small matrix products of
+variables to canonicalise (see benchmarks/bench_design.py).
 """
 
 from __future__ import annotations
@@ -49,17 +49,13 @@ class AffineLMIs:
         self.labels.append(label)
 
     def constraints(self, v, t):
-        """cvxpy constraints L_k(v) + t I <= 0 for every k, built from one stacked product."""
+        """cvxpy constraints L_k(v) + t I <= 0, each from its own small sparse coefficient block."""
         import cvxpy as cp
 
-        big = sp.csr_matrix(np.vstack(self.coeffs))
-        const = np.concatenate(self.consts)
-        expr = big @ v + const
-        out, start = [], 0
-        for N in self.sizes:
-            block = cp.reshape(expr[start : start + N * N], (N, N), order="C")
+        out = []
+        for N, Cf, c0 in zip(self.sizes, self.coeffs, self.consts, strict=True):
+            block = cp.reshape(sp.csr_matrix(Cf) @ v + c0, (N, N), order="C")
             out.append(block + t * np.eye(N) << 0)
-            start += N * N
         return out
 
     def evaluate(self, v: np.ndarray) -> list[np.ndarray]:

@@ -363,6 +363,7 @@ def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, u
     rhod = np.zeros(2)
     S = np.zeros(m)
     kx = np.empty((4, n))
+    kbuf = np.empty(n)
     kr = np.empty((4, 2))
     for q in range(metrics.shape[0]):
         metrics[q] = 0.0
@@ -439,7 +440,9 @@ def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, u
                                        hs, dhs):
                         return 3, nrec, ts, k
             _disturbance(ts, hs, dsin, dstep, noise, nhold, nch, d)
-            rhs(ts, xs, u, d, plant_p, kx[s])
+            rhs(ts, xs, u, d, plant_p, kbuf)
+            for a in range(n):
+                kx[s, a] = kbuf[a]
             kr[s, 0] = rhod[0]
             kr[s, 1] = rhod[1]
         # combine

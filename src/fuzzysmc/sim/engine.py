@@ -19,7 +19,8 @@ from ..fuzzy._compiled import encode_unique
 from ..fuzzy.model import TSModel
 from ..plants.base import Plant
 from ..plants.ts_plant import TSPlant
-from ._kernels import STATUS, run_kernel
+from ._codegen import can_specialise, specialised_kernel
+from ._kernels import STATUS
 from .disturbance import Disturbance
 from .metrics import metrics_from_kernel
 from .options import SimulationOptions
@@ -88,7 +89,8 @@ def feedback_controller(model: TSModel, K: np.ndarray, options: ControllerOption
 class Loop:
     """Arrays of one closed loop, ready for :func:`run` (see ``run_kernel`` for their meaning)."""
 
-    rhs: object
+    rhs: object  # the plant's compiled rhs (generic kernel) or 0 (specialised kernel imports it)
+    kernel: object
     plant_p: np.ndarray
     arrays: tuple
     cf: np.ndarray
@@ -113,8 +115,11 @@ class Loop:
 
 
 def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOptions,
-            disturbance: Disturbance | None = None, *, x0=None) -> Loop:
+            disturbance: Disturbance | None = None, *, x0=None, specialise: bool = True) -> Loop:
     """Validate and pack a closed loop into arrays for the compiled kernel.
+
+    With ``specialise`` (default) small structures use a kernel generated for them
+    (:mod:`fuzzysmc.sim._codegen`, same algorithm unrolled); otherwise the generic kernel.
 
     Raises
     ------
@@ -163,8 +168,13 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
         np.ascontiguousarray(controller.W, dtype=float), np.ascontiguousarray(Z, dtype=float),
         np.ascontiguousarray(controller.K, dtype=float), *grades.arrays(),
     )
+    kind = "smc" if is_smc else "feedback"
+    unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
+    kernel = specialised_kernel(model.n, model.m, model.r, model.p, grades.uidx, grades.uneg,
+                                kind, opt.cdot, plant.compiled_rhs, unroll=unroll)
+    rhs_arg = 0
     return Loop(
-        rhs=plant.compiled_rhs, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
+        rhs=rhs_arg, kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
         arrays=arrays, cf=cf, ci=ci,
         dist=(np.ascontiguousarray(dist.sinusoids, dtype=float),
               np.ascontiguousarray(dist.steps, dtype=float), noise, float(dist.noise_hold),
@@ -194,7 +204,7 @@ def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None 
     h_out = np.zeros((n_rec, loop.r))
     acc = np.zeros(8)
     settle = loop.settle_fraction * float(np.linalg.norm(x0v))
-    status, count, t_event, steps = run_kernel(
+    status, count, t_event, steps = loop.kernel(
         loop.rhs, p, *loop.arrays, loop.cf, loop.ci, dsin, dstep, noise, nhold, nch, need_h,
         x0v, loop.rho0, loop.dt, loop.n_steps, loop.method, loop.hold_steps, loop.record_every,
         loop.divergence_bound, loop.band, settle, t_out, x_out, u_out, S_out, rho_out, h_out, acc)

@@ -1,0 +1,282 @@
+"""Specialised kernels: the control law unrolled into scalar code for one loop structure.
+
+The generic kernel (:mod:`fuzzysmc.sim._kernels`) loops over n, m, r, p at run time and keeps
+intermediates in scratch arrays; for the small systems of this field that costs several times
+the arithmetic. For a given structure (n, m, r, p, the rule/premise wiring ``uidx``/``uneg``,
+the membership kinds, controller kind, C'x mode) this module writes the same law as
+straight-line scalar code, so LLVM keeps every intermediate in registers. Matrices and
+membership parameters stay run-time arrays, so one generated kernel serves every design and
+every plant parameter set of that structure (campaigns).
+
+The generated module is written to a cache folder (``FUZZYSMC_CACHE`` or
+``~/.cache/fuzzysmc``) under a name hashed from the structure and this file's source, and
+numba caches its compiled code beside it. Structures too large to unroll (n*n*r > 600) or with
+m > 2 use the generic kernel.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+from . import _kernels
+
+__all__ = ["specialised_kernel", "can_specialise"]
+
+_LOADED: dict[str, object] = {}
+
+
+def can_specialise(n: int, m: int, r: int, p: int) -> bool:
+    """Whether the unrolled kernel is used for these dimensions."""
+    return m <= 2 and n * n * r <= 600 and r * p <= 64
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
+    path = Path(root) / "kernels"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+class _Emitter:
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def __call__(self, line: str, indent: int = 1) -> None:
+        self.lines.append("    " * indent + line)
+
+
+def _sum(terms: list[str]) -> str:
+    return " + ".join(terms) if terms else "0.0"
+
+
+def _solve_lines(e: _Emitter, m: int, Mname: str, rhs: list[str], out: list[str], fail: str):
+    """out = M^-1 rhs for m = 1, 2 (closed form); M entries named f'{Mname}{a}{b}'."""
+    if m == 1:
+        e(f"if not abs({Mname}00) > 0.0:")
+        e(fail, 2)
+        e(f"{out[0]} = ({rhs[0]}) / {Mname}00")
+        return
+    # 2 x 2: LU with partial pivoting, the same operations as _kernels._lu_factor/_lu_solve
+    e(f"sc_ = max(abs({Mname}00), abs({Mname}01), abs({Mname}10), abs({Mname}11))")
+    e(f"if abs({Mname}10) > abs({Mname}00):")
+    e(f"a00_, a01_, a10_, a11_ = {Mname}10, {Mname}11, {Mname}00, {Mname}01", 2)
+    e(f"r0_, r1_ = {rhs[1]}, {rhs[0]}", 2)
+    e("else:")
+    e(f"a00_, a01_, a10_, a11_ = {Mname}00, {Mname}01, {Mname}10, {Mname}11", 2)
+    e(f"r0_, r1_ = {rhs[0]}, {rhs[1]}", 2)
+    e("if not abs(a00_) > 1e-14 * sc_ or sc_ == 0.0:")
+    e(fail, 2)
+    e("l_ = a10_ / a00_")
+    e("u11_ = a11_ - l_ * a01_")
+    e("if not abs(u11_) > 1e-14 * sc_:")
+    e(fail, 2)
+    e("r1_ = r1_ - l_ * r0_")
+    e(f"{out[1]} = r1_ / u11_")
+    e(f"{out[0]} = (r0_ - a01_ * {out[1]}) / a00_")
+
+
+def _controller_source(n, m, r, p, uidx, uneg, kind, cdot) -> str:
+    """Source of a specialised ``_controller`` with the generic kernel's signature."""
+    U = int(uidx.max()) + 1
+    e = _Emitter()
+    e("def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):", 0)
+    e("A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md")
+    for q in range(U):
+        e(f"g{q}, gd{q} = mf_eval(ukind[{q}], upar[{q}, 0], upar[{q}, 1], upar[{q}, 2], "
+          f"upar[{q}, 3], x[prem[uprem[{q}]]])")
+    for i in range(r):
+        facs = []
+        for j in range(p):
+            q = int(uidx[i, j])
+            grade = f"1.0 - g{q}" if uneg[i, j] else f"g{q}"
+            slope = f"-gd{q}" if uneg[i, j] else f"gd{q}"
+            e(f"f{i}_{j} = {grade}")
+            e(f"fd{i}_{j} = {slope}")
+            facs.append(f"f{i}_{j}")
+        e(f"w{i} = {' * '.join(facs)}")
+        for j in range(p):
+            others = [f"f{i}_{k}" for k in range(p) if k != j]
+            e(f"dw{i}_{j} = fd{i}_{j}" + "".join(f" * {o}" for o in others))
+    e(f"tot = {_sum([f'w{i}' for i in range(r)])}")
+    e("if not tot > 0.0:")
+    e("return 3, False", 2)
+    e("inv = 1.0 / tot")
+    for i in range(r):
+        e(f"h{i} = w{i} * inv")
+        e(f"h[{i}] = h{i}")
+    for j in range(p):
+        e(f"dt{j} = {_sum([f'dw{i}_{j}' for i in range(r)])}")
+        for i in range(r):
+            e(f"dh{i}_{j} = (dw{i}_{j} - h{i} * dt{j}) * inv")
+            e(f"dh[{i}, {j}] = dh{i}_{j}")
+    e("umax = cf[7]")
+    if kind == "feedback":
+        e("sat = False")
+        for a in range(m):
+            terms = [f"h{i} * K[{i}, {a}, {b}] * x[{b}]" for i in range(r) for b in range(n)]
+            e(f"ua = -({_sum(terms)})")
+            e("if ua > umax or ua < -umax:")
+            e("sat = True", 2)
+            e("ua = min(max(ua, -umax), umax)", 2)
+            e(f"u[{a}] = ua")
+            e(f"S[{a}] = 0.0")
+        e("rhod[0] = 0.0")
+        e("rhod[1] = 0.0")
+        e("return 0, sat")
+        return "\n".join(e.lines) + "\n"
+    hs = [f"h{i}" for i in range(r)]
+    for a in range(n):
+        for b in range(n):
+            e(f"Ah{a}_{b} = {_sum([f'{hs[i]} * A[{i}, {a}, {b}]' for i in range(r)])}")
+        for b in range(m):
+            e(f"Bh{a}_{b} = {_sum([f'{hs[i]} * B[{i}, {a}, {b}]' for i in range(r)])}")
+    for a in range(n):
+        for b in range(m):
+            e(f"GB{a}_{b} = {_sum([f'G[{a}, {k}] * Bh{k}_{b}' for k in range(n)])}")
+    for a in range(m):
+        for b in range(m):
+            e(f"M{a}{b} = {_sum([f'Bh{k}_{a} * GB{k}_{b}' for k in range(n)])}")
+    # C = M^-1 Y, Y = B^T W, column by column
+    for b in range(n):
+        rhs = [_sum([f"Bh{k}_{a} * W[{k}, {b}]" for k in range(n)]) for a in range(m)]
+        _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)], "return 3, False")
+    e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
+    for a in range(n):
+        e(f"Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])}")
+    for a in range(m):
+        e(f"S{a} = {_sum([f'C{a}_{b} * x[{b}]' for b in range(n)])}")
+        e(f"S[{a}] = S{a}")
+        e(f"v{a} = {_sum([f'C{a}_{b} * Ax{b}' for b in range(n)])}")
+        for b in range(m):
+            e(f"CB{a}{b} = {_sum([f'C{a}_{k} * Bh{k}_{b}' for k in range(n)])}")
+    e(f"Sn = np.sqrt({_sum([f'S{a} * S{a}' for a in range(m)])})")
+    if m == 1:
+        e("cbn = abs(CB00)")
+    else:
+        e("cbn = 0.5 * (math.hypot(CB00 + CB11, CB10 - CB01) + math.hypot(CB00 - CB11, CB01 + CB10))")
+    e("phi = cbn * (rho[0] + rho[1] * xn) + cf[2]")
+    if cdot != "none":
+        for j in range(p):
+            e(f"zd{j} = {_sum([f'Z[{j}, {b}] * x[{b}]' for b in range(n)])}")
+        for i in range(r):
+            e(f"hd{i} = {_sum([f'dh{i}_{j} * zd{j}' for j in range(p)])}")
+    if cdot == "exact":
+        for a in range(n):
+            for b in range(m):
+                e(f"dB{a}_{b} = {_sum([f'hd{i} * B[{i}, {a}, {b}]' for i in range(r)])}")
+        for a in range(m):
+            for b in range(m):
+                e(f"dM{a}{b} = " + _sum([f"dB{k}_{a} * GB{k}_{b} + GB{k}_{a} * dB{k}_{b}"
+                                          for k in range(n)]))
+        for a in range(n):
+            e(f"Wx{a} = {_sum([f'W[{a}, {b}] * x[{b}]' for b in range(n)])}")
+        rhs = [_sum([f"dB{k}_{a} * Wx{k}" for k in range(n)]) + " - ("
+               + _sum([f"dM{a}{b} * S{b}" for b in range(m)]) + ")" for a in range(m)]
+        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)], "return 3, False")
+        for a in range(m):
+            e(f"v{a} += q{a}")
+    elif cdot == "robust":
+        e("nn2 = 0.0")
+        for i in range(r):
+            for a in range(m):
+                for b in range(m):
+                    e(f"D{a}{b} = " + _sum([f"B[{i}, {k}, {a}] * GB{k}_{b} + GB{k}_{a} * B[{i}, {k}, {b}]"
+                                            for k in range(n)]))
+            for b in range(n):
+                rhs = [_sum([f"B[{i}, {k}, {a}] * W[{k}, {b}]" for k in range(n)]) + " - ("
+                       + _sum([f"D{a}{c} * C{c}_{b}" for c in range(m)]) + ")" for a in range(m)]
+                _solve_lines(e, m, "M", rhs, [f"t{a}" for a in range(m)], "return 3, False")
+                for a in range(m):
+                    e(f"nn2 += t{a} * t{a}")
+        e(f"phi += np.sqrt(nn2) * np.sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn")
+    for a in range(m):
+        e(f"v{a} += phi * _switch(S{a}, ci[2], cf[3])")
+    _solve_lines(e, m, "CB", [f"v{a}" for a in range(m)], [f"z{a}" for a in range(m)],
+                 "return 3, False")
+    e("sat = False")
+    for a in range(m):
+        e(f"ua = -z{a}")
+        e("if ua > umax or ua < -umax:")
+        e("sat = True", 2)
+        e("ua = min(max(ua, -umax), umax)", 2)
+        e(f"u[{a}] = ua")
+    e("if Sn > cf[4]:")
+    e("rhod[0] = cf[0] * Sn * cbn", 2)
+    e("rhod[1] = cf[1] * Sn * cbn * xn", 2)
+    e("else:")
+    e("rhod[0] = 0.0", 2)
+    e("rhod[1] = 0.0", 2)
+    e("for k in range(2):")
+    e("rhod[k] -= cf[5] * rho[k]", 2)
+    e("if rho[k] >= cf[6] and rhod[k] > 0.0:", 2)
+    e("rhod[k] = 0.0", 3)
+    e("return 0, sat")
+    return "\n".join(e.lines) + "\n"
+
+
+_HEADER = '''"""Generated by fuzzysmc.sim._codegen; do not edit (structure key {key})."""
+import math
+
+import numba
+import numpy as np
+
+from fuzzysmc.fuzzy._compiled import eval_grades, mf_eval
+from fuzzysmc.sim._kernels import _disturbance, _switch
+
+'''
+
+
+def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: np.ndarray,
+                       kind: str, cdot: str, plant_rhs, *, unroll: bool = True):
+    """The ``run_kernel`` of a generated module specialised to this structure (cached).
+
+    The plant's compiled rhs is imported by the generated module as a global (not passed as a
+    first-class function argument, whose type would change the cache key in every process);
+    the kernel's first argument is then ignored (pass 0). With ``unroll=False`` the module
+    uses the generic, looping controller of :mod:`fuzzysmc.sim._kernels` (large structures).
+    """
+    py = getattr(plant_rhs, "py_func", plant_rhs)
+    plant_mod, plant_name = py.__module__, py.__name__
+    if unroll:
+        key_src = repr((n, m, r, p, uidx.tolist(), uneg.tolist(), kind, cdot, plant_mod,
+                        plant_name))
+    else:
+        key_src = repr(("generic", plant_mod, plant_name))
+    this = inspect.getsource(sys.modules[__name__])
+    template = inspect.getsource(_kernels.run_kernel.py_func)
+    digest = hashlib.sha256((key_src + this + template).encode()).hexdigest()[:16]
+    if digest in _LOADED:
+        return _LOADED[digest]
+    if unroll:
+        ctrl = ('@numba.njit(cache=True, inline="always", error_model="numpy")\n'
+                + _controller_source(n, m, r, p, uidx, uneg, kind, cdot))
+    else:
+        ctrl = "from fuzzysmc.sim._kernels import _controller  # generic, looping\n"
+    kernel_src = textwrap.dedent(template).replace(
+        "def run_kernel(rhs, ", "def run_kernel(rhs_unused, ").replace(
+        "rhs(ts, xs, u, d, plant_p, kbuf)", "_plant_rhs(ts, xs, u, d, plant_p, kbuf)")
+    if "_plant_rhs(" not in kernel_src:  # pragma: no cover - template changed
+        raise RuntimeError("kernel template no longer has the plant call")
+    body = (_HEADER.format(key=key_src)
+            + f"from {plant_mod} import {plant_name} as _plant_rhs\n\n\n"
+            + ctrl + "\n\n" + kernel_src)
+    path = _cache_dir() / f"kernel_{digest}.py"
+    if not path.exists() or path.read_text() != body:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(body)
+        os.replace(tmp, path)
+    name = f"fuzzysmc_kernel_{digest}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    _LOADED[digest] = module.run_kernel
+    return module.run_kernel
