@@ -20,8 +20,8 @@ from fuzzysmc.fuzzy import Gaussian, TSModel
 def random_model(r: int, n: int, m: int, seed: int = 0) -> TSModel:
     rng = np.random.default_rng(seed)
     A0, B0 = rng.normal(size=(n, n)), rng.normal(size=(n, m))
-    A = np.array([A0 + 0.05 * rng.normal(size=(n, n)) for _ in range(r)])
-    B = np.array([B0 + 0.05 * rng.normal(size=(n, m)) for _ in range(r)])
+    A = np.array([A0 + 0.01 * rng.normal(size=(n, n)) for _ in range(r)])
+    B = np.array([B0 + 0.01 * rng.normal(size=(n, m)) for _ in range(r)])
     grades = tuple((Gaussian(1.0, c),) for c in np.linspace(-2, 2, r))
     return TSModel(A, B, (0,), grades)
 

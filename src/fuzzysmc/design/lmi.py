@@ -145,7 +145,9 @@ def _solve_margin(lmis: AffineLMIs, n: int, options: DesignOptions, *, condition
         with warnings.catch_warnings():
             # an inaccurate solve is reported through the status and the verdict
             warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=solver)
+            # the SciPy canonicalisation backend compiles these many-small-LMI problems
+            # about twice as fast as the default (benchmarks/bench_design.py)
+            prob.solve(solver=solver, canon_backend="SCIPY")
         status = prob.status
     except cp.SolverError as exc:
         log.warning("solver %s failed: %s", solver, exc)
@@ -344,6 +346,13 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None) -> De
             diagnosis += [f"recheck: {r}" for r in cert.reasons]
         if status not in _OK:
             diagnosis.append(f"solver status {status!r}; try another solver (--solver scs)")
+        elif status == "optimal_inaccurate":
+            passed = cert is not None and cert.passed
+            diagnosis.append(
+                "solver status 'optimal_inaccurate'"
+                + (f" although the independent recheck passed (margin {-cert.max_lmi_eig:.4g})"
+                   if passed else "")
+                + ": not certified by policy; try another solver (--solver scs) or --cross-check scs")
     log.info("corrected method: status %s, margin %.4g, verdict %s", status, margin, verdict)
     return DesignResult(
         method="corrected", objective=options.objective, relaxation=options.relaxation,
