@@ -47,6 +47,11 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--csv", action="store_true", help="also write trajectory.csv")
     s.add_argument("--json", action="store_true")
 
+    c = sub.add_parser("compare", help="the adaptive SMC against baselines, same scenarios")
+    c.add_argument("config")
+    c.add_argument("--out", metavar="DIR", required=True)
+    c.add_argument("--json", action="store_true")
+
     r = sub.add_parser("reproduce", help="the paper's example end to end: figures and report")
     r.add_argument("config", nargs="?", default=None)
     r.add_argument("--config", dest="config_opt", metavar="CONFIG")
@@ -185,9 +190,16 @@ def _cmd_reproduce(args) -> int:
     return reproduce(config, out=args.out, quiet=args.quiet, print_json=args.json)
 
 
+def _cmd_compare(args) -> int:
+    from .analysis.compare import compare
+
+    return compare(args.config, out=args.out, print_json=args.json)
+
+
 _COMMANDS = {
     "model": _cmd_model,
     "design": _cmd_design,
     "simulate": _cmd_simulate,
     "reproduce": _cmd_reproduce,
+    "compare": _cmd_compare,
 }

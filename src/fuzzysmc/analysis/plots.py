@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["STYLE", "save", "fig_states", "fig_control", "fig_sliding", "fig_gains",
+__all__ = ["STYLE", "save", "fig_overlay", "fig_states", "fig_control", "fig_sliding", "fig_gains",
            "fig_memberships", "fig_paper_surface"]
 
 STYLE = {
@@ -140,4 +140,29 @@ def fig_paper_surface(res_paper, res_corrected, state_indices=(0, 2)):
         norm = float(np.linalg.norm(res_paper.x[-1])) if res_paper.x.size else float("nan")
         fig.suptitle(f"Same scenario on the paper's surface (Theorem 1): {res_paper.status} at "
                      f"t = {res_paper.t_end:g} s, ||x|| = {norm:.3g}")
+    return fig
+
+
+def fig_overlay(results: dict, title: str, state_indices=(0, 2)):
+    """x1, x3 and u of several controllers on one scenario (``results``: label -> result)."""
+    first = next(iter(results.values()))
+    idx = [i for i in state_indices if i < first.x.shape[1]]
+    with plt.rc_context(STYLE):
+        k = len(idx) + 1
+        fig, axes = plt.subplots(k, 1, figsize=(7.5, 2.1 * k + 1.0), sharex=True,
+                                 layout="constrained")
+        for c, res in enumerate(results.values()):
+            for ax, i in zip(axes, idx, strict=False):
+                ax.plot(res.t, res.x[:, i], color=f"C{c}", label=res.label)
+            axes[-1].plot(res.t, res.u[:, 0], color=f"C{c}", label=res.label)
+        for ax, i in zip(axes, idx, strict=False):
+            ax.set_ylabel(_label(first, i))
+        unit = first.input_units[0] if first.input_units and first.input_units[0] else ""
+        axes[-1].set_ylabel(f"u ({unit}, symlog)" if unit else "u (symlog)")
+        # peaks of different controllers differ by orders of magnitude
+        axes[-1].set_yscale("symlog", linthresh=10.0)
+        axes[-1].set_xlabel("time (s)")
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8)
+        fig.suptitle(title)
     return fig

@@ -74,6 +74,10 @@ class Plant(ABC):
         params = params if params is not None else self.params
         return np.array([float(getattr(params, f.name)) for f in dataclasses.fields(params)])
 
+    def param_names(self) -> tuple[str, ...]:
+        """Names of the physical parameters."""
+        return tuple(f.name for f in dataclasses.fields(self.params))
+
     def with_params(self, **changes) -> Plant:
         """A copy of this plant with some parameters replaced."""
         return type(self)(dataclasses.replace(self.params, **changes))

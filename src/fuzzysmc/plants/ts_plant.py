@@ -98,6 +98,9 @@ class TSPlant(Plant):
             g.uneg.ravel().astype(float), M.A.ravel(), M.B.ravel(),
         ])
 
+    def param_names(self) -> tuple[str, ...]:
+        return ()
+
     def with_params(self, **changes):
         raise TypeError("a T-S plant has no physical parameters")
 

@@ -1,0 +1,327 @@
+"""``fuzzysmc compare``: the adaptive fuzzy SMC next to the designs a user would otherwise use.
+
+Controllers (all designed from the same T-S model):
+
+* ``adaptive_smc``: the paper's law (20)-(22) on the corrected surface;
+* ``identical_b_smc``: fuzzy SMC with the identical-B assumption (every B_i replaced by their
+  average), surface and equivalent control designed for that common B (Zheng et al. 2002 style);
+* ``fixed_gain_smc``: the same surface with a constant switching gain (gamma = 0), the smallest
+  gain that makes the paper's scenario converge, found by bisection, then used everywhere;
+* ``pdc``: PDC state feedback (Tanaka & Wang) from the same double-sum LMIs;
+* ``lqr``: LQR of the linearisation at the origin (scipy's Riccati solver).
+
+Scenarios: the config's, a heavier disturbance (amplitudes times ``disturbance_scale``), and the
+plant with parameters perturbed by +- the given fractions (default +-20 % on m and l).
+
+Run status: ``converged`` (completed and ||x(t_end)|| < 1e-2), ``not converged``, ``diverged``,
+``actuator-saturated`` (|u| hit ``umax`` at some step), or ``design <verdict>`` when the
+controller's design is not certified (listed with its certificate, not simulated).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .._io import write_json_atomic, write_text_atomic
+from .._validate import eval_number
+from ..config import Config, load_config
+from ..design import design_corrected
+from ..design.baselines import design_pdc, identical_b_model, lqr_gain
+from ..errors import ConfigError
+from ..modeling.linearize import linearize
+from ..sim import feedback_controller, simulate, smc_controller
+from . import plots
+from .report import Document
+
+__all__ = ["CompareOptions", "compare", "run_comparison", "CONTROLLERS"]
+
+CONTROLLERS = ("adaptive_smc", "identical_b_smc", "fixed_gain_smc", "pdc", "lqr")
+LABELS = {
+    "adaptive_smc": "adaptive SMC (paper, corrected surface)",
+    "identical_b_smc": "fuzzy SMC, identical B (average)",
+    "fixed_gain_smc": "SMC, fixed switching gain",
+    "pdc": "PDC state feedback",
+    "lqr": "LQR at the origin",
+}
+
+
+@dataclass(frozen=True)
+class CompareOptions:
+    """The ``[compare]`` config section.
+
+    Attributes
+    ----------
+    controllers : tuple of str
+    disturbance_scale : float
+        Amplitude factor of the heavier-disturbance scenario.
+    perturb : dict
+        Relative parameter perturbations, each applied as +fraction and -fraction.
+    fixed_epsilon : float
+        epsilon of the fixed-gain SMC (its gain rho0 is found by bisection).
+    gain_max : float
+        Upper end of the gain bisection.
+    lqr_q, lqr_r : float
+        Q = lqr_q I, R = lqr_r I.
+    umax : float
+        Actuator limit applied to every controller (inf: none).
+    """
+
+    controllers: tuple = CONTROLLERS
+    disturbance_scale: float = 10.0
+    perturb: tuple = (("m", 0.2), ("l", 0.2))
+    fixed_epsilon: float = 0.01
+    gain_max: float = 1000.0
+    lqr_q: float = 1.0
+    lqr_r: float = 1.0
+    umax: float = float("inf")
+
+
+def options_from_config(cfg: Config) -> CompareOptions:
+    """Parse and check ``[compare]`` (every key optional)."""
+    table = cfg.raw.get("compare", {})
+    key = "compare"
+    if not isinstance(table, dict):
+        raise ConfigError("expected a table", file=cfg.path, key=key)
+    allowed = {"controllers", "disturbance_scale", "perturb", "fixed_epsilon", "gain_max",
+               "lqr_q", "lqr_r", "umax"}
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"unknown key; expected one of {', '.join(sorted(allowed))}",
+                              file=cfg.path, key=f"{key}.{k}")
+    kw: dict = {}
+    if "controllers" in table:
+        ctrls = table["controllers"]
+        if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls):
+            raise ConfigError(f"expected a list drawn from {', '.join(CONTROLLERS)}",
+                              file=cfg.path, key=f"{key}.controllers")
+        kw["controllers"] = tuple(ctrls)
+    for name in ("disturbance_scale", "fixed_epsilon", "gain_max", "lqr_q", "lqr_r", "umax"):
+        if name in table:
+            value = eval_number(table[name], key=f"{key}.{name}") if table[name] != "inf" \
+                else float("inf")
+            if not value > 0:
+                raise ConfigError("expected a number > 0", file=cfg.path, key=f"{key}.{name}")
+            kw[name] = value
+    if "perturb" in table:
+        pt = table["perturb"]
+        if not isinstance(pt, dict):
+            raise ConfigError("expected a table of parameter = fraction", file=cfg.path,
+                              key=f"{key}.perturb")
+        pairs = []
+        for name, frac in pt.items():
+            if cfg.plant is None or name not in cfg.plant.param_names():
+                raise ConfigError("not a parameter of the plant", file=cfg.path,
+                                  key=f"{key}.perturb.{name}")
+            pairs.append((name, eval_number(frac, key=f"{key}.perturb.{name}")))
+        kw["perturb"] = tuple(pairs)
+    return CompareOptions(**kw)
+
+
+def _status(res, umax: float) -> str:
+    if res.status != "completed":
+        return "diverged" if res.status == "diverged" else res.status
+    if np.isfinite(umax) and res.metrics["saturated_fraction"] > 0:
+        return "actuator-saturated"
+    return "converged" if res.metrics["final_state_norm"] < 1e-2 else "not converged"
+
+
+def _scenarios(cfg: Config, opts: CompareOptions) -> list[dict]:
+    out = [{"name": "paper", "label": "the config's scenario", "plant": cfg.plant,
+            "disturbance": cfg.disturbance}]
+    out.append({"name": "heavy_disturbance",
+                "label": f"disturbance x {opts.disturbance_scale:g}",
+                "plant": cfg.plant, "disturbance": cfg.disturbance.scaled(opts.disturbance_scale)})
+    if cfg.plant is not None and opts.perturb:
+        for sign in (+1, -1):
+            params = {name: getattr(cfg.plant.params, name) * (1 + sign * frac)
+                      for name, frac in opts.perturb}
+            tag = ", ".join(f"{n} {sign * f:+.0%}" for n, f in opts.perturb)
+            out.append({"name": "perturbed_" + ("plus" if sign > 0 else "minus"),
+                        "label": f"plant {tag}", "plant": cfg.plant.with_params(**params),
+                        "disturbance": cfg.disturbance, "params": params})
+    return out
+
+
+def _controller_specs(cfg: Config, opts: CompareOptions, designs: dict) -> dict:
+    """Build each controller's spec, or the reason it has none (design not certified)."""
+    model, ctrl = cfg.model, replace(cfg.controller, umax=opts.umax)
+    specs: dict = {}
+    corr = designs["corrected"]
+    for name in opts.controllers:
+        if name == "adaptive_smc":
+            specs[name] = smc_controller(model, corr, ctrl, label=LABELS[name]) \
+                if corr.certified else corr
+        elif name == "identical_b_smc":
+            mb, db = designs["identical_b_model"], designs["identical_b"]
+            specs[name] = smc_controller(mb, db, ctrl, label=LABELS[name]) if db.certified else db
+        elif name == "fixed_gain_smc":
+            specs[name] = None  # built after the bisection
+        elif name == "pdc":
+            pdc = designs["pdc"]
+            specs[name] = feedback_controller(model, pdc.K, ctrl, label=LABELS[name]) \
+                if pdc.design.certified else pdc.design
+        elif name == "lqr":
+            specs[name] = feedback_controller(model, designs["lqr_K"], ctrl, label=LABELS[name])
+    return specs
+
+
+def _fixed_gain(cfg: Config, opts: CompareOptions, corr) -> dict:
+    """Smallest constant switching gain that makes the config's scenario converge (bisection)."""
+    base = replace(cfg.controller, gamma0=0.0, gamma1=0.0, epsilon=opts.fixed_epsilon,
+                   umax=opts.umax)
+
+    def converges(k: float) -> bool:
+        spec = smc_controller(cfg.model, corr, replace(base, rho0=(k, 0.0)))
+        res = simulate(cfg.plant, spec, cfg.simulation, cfg.disturbance)
+        return _status(res, opts.umax) == "converged" and res.metrics["reaching_time"] is not None
+
+    if converges(0.0):
+        return {"gain": 0.0, "bracket": [0.0, 0.0], "found": True, "epsilon": opts.fixed_epsilon}
+    # upper bracket by doubling (a very large gain chatters out of the reaching band at a fixed
+    # step, so the bracket is searched from below), then bisection
+    lo, hi = 0.0, 1.0
+    while not converges(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > opts.gain_max:
+            return {"gain": None, "bracket": [lo, opts.gain_max], "found": False,
+                    "epsilon": opts.fixed_epsilon}
+    for _ in range(8):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if converges(mid) else (mid, hi)
+    return {"gain": hi, "bracket": [lo, hi], "found": True, "epsilon": opts.fixed_epsilon}
+
+
+def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -> dict:
+    """Design every controller, run every scenario, write the table, JSON and figures."""
+    opts = opts or options_from_config(cfg)
+    if cfg.simulation.x0 is None:
+        raise ConfigError("compare needs an initial state", file=cfg.path, key="simulation.x0")
+    model = cfg.model
+    designs: dict = {"corrected": design_corrected(model, cfg.design)}
+    mb = identical_b_model(model)
+    designs["identical_b_model"] = mb
+    designs["identical_b"] = design_corrected(mb, cfg.design)
+    designs["pdc"] = design_pdc(model, cfg.design)
+    A0, B0 = (linearize(cfg.plant, np.zeros(model.n)) if cfg.plant is not None
+              else model.blend(model.memberships(np.zeros(model.n))[0]))
+    K, _ = lqr_gain(A0, B0, opts.lqr_q * np.eye(model.n), opts.lqr_r * np.eye(model.m))
+    designs["lqr_K"] = K
+    specs = _controller_specs(cfg, opts, designs)
+    fixed = None
+    if "fixed_gain_smc" in specs:
+        if designs["corrected"].certified:
+            fixed = _fixed_gain(cfg, opts, designs["corrected"])
+        if designs["corrected"].certified and fixed["found"]:
+            fctrl = replace(cfg.controller, gamma0=0.0, gamma1=0.0, epsilon=opts.fixed_epsilon,
+                            rho0=(fixed["gain"], 0.0), umax=opts.umax)
+            specs["fixed_gain_smc"] = smc_controller(
+                model, designs["corrected"], fctrl,
+                label=f"{LABELS['fixed_gain_smc']} {fixed['gain']:.3g}")
+        elif not designs["corrected"].certified:
+            specs["fixed_gain_smc"] = designs["corrected"]
+        else:
+            del specs["fixed_gain_smc"]  # no gain below gain_max: reported in fixed_gain
+    rows, figures = [], {}
+    out.mkdir(parents=True, exist_ok=True)
+    for sc in _scenarios(cfg, opts):
+        results = {}
+        for name, spec in specs.items():
+            row = {"scenario": sc["name"], "controller": name, "label": LABELS[name]}
+            if not hasattr(spec, "kind"):  # a DesignResult that is not certified
+                row.update({"status": f"design {spec.verdict}", "metrics": None,
+                            "certificate": None if spec.certificate is None
+                            else spec.certificate.to_dict(),
+                            "diagnosis": list(spec.diagnosis)})
+            else:
+                res = simulate(sc["plant"], spec, cfg.simulation, sc["disturbance"])
+                results[name] = res
+                row.update({"status": _status(res, opts.umax), "sim_status": res.status,
+                            "message": res.message, "metrics": res.metrics})
+            rows.append(row)
+        if results:
+            figures[sc["name"]] = plots.save(
+                plots.fig_overlay(results, f"{sc['label']}"), out / f"compare_{sc['name']}")
+    summary = {
+        "config": cfg.path,
+        "scenarios": [{"name": s["name"], "label": s["label"], "params": s.get("params")}
+                      for s in _scenarios(cfg, opts)],
+        "controllers": list(specs),
+        "designs": {
+            "corrected": designs["corrected"].verdict,
+            "identical_b": {"verdict": designs["identical_b"].verdict,
+                            "common_B": mb.B[0].tolist(),
+                            "max_abs_B_mismatch": float(np.max(np.abs(model.B - mb.B)))},
+            "pdc": {"verdict": designs["pdc"].verdict,
+                    "vertex_max_real_eig": designs["pdc"].vertex_max_real_eig,
+                    "K": designs["pdc"].K.tolist()},
+            "lqr": {"K": K.tolist(), "Q": opts.lqr_q, "R": opts.lqr_r},
+        },
+        "fixed_gain": fixed,
+        "rows": rows,
+        "figures": figures,
+    }
+    doc = _report(summary)
+    write_text_atomic(out / "compare.md", doc.markdown())
+    write_json_atomic(out / "compare.json", summary)
+    return summary
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "n/a"
+    return f"{x:.4g}" if isinstance(x, float) else str(x)
+
+
+def _report(summary: dict) -> Document:
+    doc = Document("fuzzysmc comparison: adaptive fuzzy SMC against baselines")
+    d = summary["designs"]
+    doc.bullets([
+        f"corrected surface design: {d['corrected']}",
+        f"identical-B design (common B = average, largest |B_i - B| = "
+        f"{_fmt(d['identical_b']['max_abs_B_mismatch'])}): {d['identical_b']['verdict']}",
+        f"PDC design: {d['pdc']['verdict']} (vertex loops max Re = "
+        f"{_fmt(d['pdc']['vertex_max_real_eig'])})",
+        f"LQR at the origin with Q = {d['lqr']['Q']:g} I, R = {d['lqr']['R']:g} I",
+    ] + ([f"fixed switching gain needed in the config's scenario (bisection, epsilon = "
+          f"{summary['fixed_gain']['epsilon']:g}): {_fmt(summary['fixed_gain']['gain'])}, "
+          f"bracket {[round(b, 4) for b in summary['fixed_gain']['bracket']]}"
+          + ("" if summary["fixed_gain"]["found"] else " (not found below gain_max)")]
+         if summary.get("fixed_gain") else []))
+    header = ["controller", "status", "reaching time (s)", "settling time (s)", "IAE",
+              "control energy", "peak |u|", "chattering index"]
+    for sc in summary["scenarios"]:
+        doc.heading(f"Scenario {sc['name']}: {sc['label']}")
+        rows = []
+        for r in summary["rows"]:
+            if r["scenario"] != sc["name"]:
+                continue
+            m = r["metrics"] or {}
+            rows.append([r["label"], r["status"], _fmt(m.get("reaching_time")),
+                         _fmt(m.get("settling_time")), _fmt(m.get("iae")),
+                         _fmt(m.get("control_energy")), _fmt(m.get("max_abs_u")),
+                         _fmt(m.get("chattering_index"))])
+        doc.table(header, rows)
+        if sc["name"] in summary["figures"]:
+            doc.figure(summary["figures"][sc["name"]][0], f"x1, x3 and u, {sc['label']}")
+    return doc
+
+
+def compare(config: str, *, out: str, print_json: bool = False) -> int:
+    """CLI entry; exit 0 when the adaptive SMC converged in every scenario, else 1."""
+    cfg = load_config(config)
+    summary = run_comparison(cfg, Path(out))
+    if print_json:
+        print(json.dumps(summary))
+    else:
+        for r in summary["rows"]:
+            m = r["metrics"] or {}
+            print(f"{r['scenario']:>18} | {r['label']:<42} | {r['status']:<18} | reach "
+                  f"{_fmt(m.get('reaching_time')):>7} | IAE {_fmt(m.get('iae')):>8}")
+        print(f"table: {Path(out) / 'compare.md'}")
+    ok = all(r["status"] == "converged" for r in summary["rows"]
+             if r["controller"] == "adaptive_smc")
+    return 0 if ok else 1
