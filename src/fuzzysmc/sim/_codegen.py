@@ -83,15 +83,44 @@ def _solve_lines(e: _Emitter, m: int, Mname: str, rhs: list[str], out: list[str]
     e(f"{out[0]} = (r0_ - a01_ * {out[1]}) / a00_")
 
 
-def _controller_source(n, m, r, p, uidx, uneg, kind, cdot) -> str:
+def _sigmoid_lines(e: _Emitter, name: str, a: str, c: str, z: str) -> None:
+    """name = 1 / (1 + exp(-a (z - c))), overflow-safe as in fuzzy._compiled._sig."""
+    e(f"arg_ = -({a}) * ({z} - {c})")
+    e("if arg_ >= 0.0:")
+    e("e_ = math.exp(-arg_)", 2)
+    e(f"{name} = e_ / (1.0 + e_)", 2)
+    e("else:")
+    e(f"{name} = 1.0 / (1.0 + math.exp(arg_))", 2)
+
+
+def _grade_lines(e: _Emitter, q: int, kind: int) -> None:
+    """g{q}, gd{q}: grade and derivative of unique membership q; sigmoids emitted inline."""
+    z = f"x[prem[uprem[{q}]]]"
+    if kind == 0:  # sigmf
+        e(f"z_ = {z}")
+        _sigmoid_lines(e, "s1_", f"upar[{q}, 0]", f"upar[{q}, 1]", "z_")
+        e(f"g{q} = s1_")
+        e(f"gd{q} = upar[{q}, 0] * s1_ * (1.0 - s1_)")
+    elif kind == 1:  # psigmf
+        e(f"z_ = {z}")
+        _sigmoid_lines(e, "s1_", f"upar[{q}, 0]", f"upar[{q}, 1]", "z_")
+        _sigmoid_lines(e, "s2_", f"upar[{q}, 2]", f"upar[{q}, 3]", "z_")
+        e(f"g{q} = s1_ * s2_")
+        e(f"gd{q} = upar[{q}, 0] * s1_ * (1.0 - s1_) * s2_ + s1_ * upar[{q}, 2] * s2_ * (1.0 - s2_)")
+    else:  # every other kind through the shared scalar evaluator
+        e(f"g{q}, gd{q} = mf_eval(ukind[{q}], upar[{q}, 0], upar[{q}, 1], upar[{q}, 2], "
+          f"upar[{q}, 3], {z})")
+
+
+def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     """Source of a specialised ``_controller`` with the generic kernel's signature."""
     U = int(uidx.max()) + 1
+    ukind = np.asarray(ukind)
     e = _Emitter()
     e("def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):", 0)
     e("A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md")
     for q in range(U):
-        e(f"g{q}, gd{q} = mf_eval(ukind[{q}], upar[{q}, 0], upar[{q}, 1], upar[{q}, 2], "
-          f"upar[{q}, 3], x[prem[uprem[{q}]]])")
+        _grade_lines(e, q, int(ukind[q]))
     for i in range(r):
         facs = []
         for j in range(p):
@@ -235,7 +264,8 @@ from fuzzysmc.sim._kernels import _disturbance, _switch
 
 
 def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: np.ndarray,
-                       kind: str, cdot: str, plant_rhs, *, unroll: bool = True):
+                       kind: str, cdot: str, plant_rhs, *, unroll: bool = True,
+                       ukind: np.ndarray | None = None):
     """The ``run_kernel`` of a generated module specialised to this structure (cached).
 
     The plant's compiled rhs is imported by the generated module as a global (not passed as a
@@ -246,8 +276,9 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
     py = getattr(plant_rhs, "py_func", plant_rhs)
     plant_mod, plant_name = py.__module__, py.__name__
     if unroll:
-        key_src = repr((n, m, r, p, uidx.tolist(), uneg.tolist(), kind, cdot, plant_mod,
-                        plant_name))
+        ukind = np.full(int(uidx.max()) + 1, -1) if ukind is None else np.asarray(ukind)
+        key_src = repr((n, m, r, p, uidx.tolist(), uneg.tolist(), ukind.tolist(), kind, cdot,
+                        plant_mod, plant_name))
     else:
         key_src = repr(("generic", plant_mod, plant_name))
     this = inspect.getsource(sys.modules[__name__])
@@ -257,7 +288,7 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
         return _LOADED[digest]
     if unroll:
         ctrl = ('@numba.njit(cache=True, inline="always", error_model="numpy")\n'
-                + _controller_source(n, m, r, p, uidx, uneg, kind, cdot))
+                + _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind))
     else:
         ctrl = "from fuzzysmc.sim._kernels import _controller  # generic, looping\n"
     kernel_src = textwrap.dedent(template).replace(

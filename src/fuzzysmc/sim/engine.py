@@ -171,7 +171,8 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     kind = "smc" if is_smc else "feedback"
     unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
     kernel = specialised_kernel(model.n, model.m, model.r, model.p, grades.uidx, grades.uneg,
-                                kind, opt.cdot, plant.compiled_rhs, unroll=unroll)
+                                kind, opt.cdot, plant.compiled_rhs, unroll=unroll,
+                                ukind=grades.ukind)
     rhs_arg = 0
     return Loop(
         rhs=rhs_arg, kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
