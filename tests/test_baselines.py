@@ -66,7 +66,7 @@ def compared(tmp_path_factory):
 
 def test_compare_outputs(compared):
     code, _, out, data = compared
-    assert code in (0, 1)
+    assert code == 0  # a comparison that ran exits 0, whatever the controllers did
     names = {r["controller"] for r in data["rows"]}
     assert names == {"adaptive_smc", "identical_b_smc", "fixed_gain_smc", "pdc", "lqr"}
     assert {s["name"] for s in data["scenarios"]} == {"paper", "heavy_disturbance",

@@ -311,7 +311,7 @@ def _report(summary: dict) -> Document:
 
 
 def compare(config: str, *, out: str, print_json: bool = False) -> int:
-    """CLI entry; exit 0 when the adaptive SMC converged in every scenario, else 1."""
+    """CLI entry; exit 0 when the comparison ran (a diverged controller is a result, not a failure)."""
     cfg = load_config(config)
     summary = run_comparison(cfg, Path(out))
     if print_json:
@@ -322,6 +322,4 @@ def compare(config: str, *, out: str, print_json: bool = False) -> int:
             print(f"{r['scenario']:>18} | {r['label']:<42} | {r['status']:<18} | reach "
                   f"{_fmt(m.get('reaching_time')):>7} | IAE {_fmt(m.get('iae')):>8}")
         print(f"table: {Path(out) / 'compare.md'}")
-    ok = all(r["status"] == "converged" for r in summary["rows"]
-             if r["controller"] == "adaptive_smc")
-    return 0 if ok else 1
+    return 0

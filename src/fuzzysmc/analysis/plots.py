@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .._io import write_bytes_atomic  # noqa: E402
 
 __all__ = ["STYLE", "save", "fig_overlay", "fig_states", "fig_control", "fig_sliding", "fig_gains",
            "fig_memberships", "fig_paper_surface"]
@@ -28,12 +31,14 @@ STYLE = {
 
 
 def save(fig, path: Path, formats=("png",)) -> list[str]:
-    """Save ``fig`` in each format (deterministic metadata); returns the file names written."""
+    """Save ``fig`` in each format, atomically, with deterministic metadata; returns the names."""
     names = []
     for fmt in formats:
         target = path.with_suffix("." + fmt)
         meta = {"Date": None} if fmt == "svg" else {"Software": None} if fmt == "png" else {}
-        fig.savefig(target, format=fmt, metadata=meta, bbox_inches="tight")
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, metadata=meta, bbox_inches="tight")
+        write_bytes_atomic(target, buf.getvalue())
         names.append(target.name)
     plt.close(fig)
     return names

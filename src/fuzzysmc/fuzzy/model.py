@@ -200,7 +200,7 @@ class TSModel:
 
     # -- blending --------------------------------------------------------------
     def blend(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Blended matrices A(h) = sum h_i A_i, B(h) = sum h_i B_i.
+        """Blended matrices of the global model (2)/(4): A(h) = sum h_i A_i, B(h) = sum h_i B_i.
 
         Parameters
         ----------

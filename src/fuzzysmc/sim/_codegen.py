@@ -113,7 +113,7 @@ def _grade_lines(e: _Emitter, q: int, kind: int) -> None:
 
 
 def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
-    """Source of a specialised ``_controller`` with the generic kernel's signature."""
+    """Source of a specialised ``_controller``: law (21), adaptive laws (22), C'x of (24)-(25)."""
     U = int(uidx.max()) + 1
     ukind = np.asarray(ukind)
     e = _Emitter()

@@ -123,7 +123,9 @@ def _switch(s, kind, width):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover - compiled
-    """Evaluate the control law at (x, rho); fills u, rhod, S, h. Returns (status, saturated).
+    """Global law (21) with adaptive laws (22) and the C'x term of (24)-(25), at (x, rho).
+
+    Fills u, rhod, S, h. Returns (status, saturated).
 
     ``md`` = (A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg) and ``ws`` the scratch
     arrays are tuples so the function stays inlinable (a call with ~45 array arguments costs
