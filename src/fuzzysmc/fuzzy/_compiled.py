@@ -104,8 +104,7 @@ def eval_grades(x, prem, ukind, uprem, upar, uidx, uneg, gv, gd, w, dw, h, dh): 
                     qk = uidx[i, k]
                     dj *= (1.0 - gv[qk]) if uneg[i, k] else gv[qk]
             dw[i, j] = dj
-    if not total > 0.0:
-        return False
+    ok = total > 0.0  # single exit: see sim._kernels._lu_factor
     for i in range(r):
         h[i] = w[i] / total
     for j in range(p):
@@ -114,7 +113,7 @@ def eval_grades(x, prem, ukind, uprem, upar, uidx, uneg, gv, gd, w, dw, h, dh): 
             dtot += dw[i, j]
         for i in range(r):
             dh[i, j] = (dw[i, j] - h[i] * dtot) / total
-    return True
+    return ok
 
 
 class UniqueGrades:

@@ -119,6 +119,9 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     e = _Emitter()
     e("def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):", 0)
     e("A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md")
+    # one exit only (a failure sets st_ and the arithmetic goes on with inf/nan): numba's
+    # reference-count pruning fails on several exits, which tripled the cost of the law
+    e("st_ = 0")
     for q in range(U):
         _grade_lines(e, q, int(ukind[q]))
     for i in range(r):
@@ -136,7 +139,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             e(f"dw{i}_{j} = fd{i}_{j}" + "".join(f" * {o}" for o in others))
     e(f"tot = {_sum([f'w{i}' for i in range(r)])}")
     e("if not tot > 0.0:")
-    e("return 3, False", 2)
+    e("st_ = 3", 2)
     e("inv = 1.0 / tot")
     for i in range(r):
         e(f"h{i} = w{i} * inv")
@@ -159,7 +162,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             e(f"S[{a}] = 0.0")
         e("rhod[0] = 0.0")
         e("rhod[1] = 0.0")
-        e("return 0, sat")
+        e("return st_, sat")
         return "\n".join(e.lines) + "\n"
     hs = [f"h{i}" for i in range(r)]
     for a in range(n):
@@ -176,7 +179,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     # C = M^-1 Y, Y = B^T W, column by column
     for b in range(n):
         rhs = [_sum([f"Bh{k}_{a} * W[{k}, {b}]" for k in range(n)]) for a in range(m)]
-        _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)], "return 3, False")
+        _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)], "st_ = 3")
     e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
     for a in range(n):
         e(f"Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])}")
@@ -209,7 +212,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             e(f"Wx{a} = {_sum([f'W[{a}, {b}] * x[{b}]' for b in range(n)])}")
         rhs = [_sum([f"dB{k}_{a} * Wx{k}" for k in range(n)]) + " - ("
                + _sum([f"dM{a}{b} * S{b}" for b in range(m)]) + ")" for a in range(m)]
-        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)], "return 3, False")
+        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)], "st_ = 3")
         for a in range(m):
             e(f"v{a} += q{a}")
     elif cdot == "robust":
@@ -222,14 +225,14 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             for b in range(n):
                 rhs = [_sum([f"B[{i}, {k}, {a}] * W[{k}, {b}]" for k in range(n)]) + " - ("
                        + _sum([f"D{a}{c} * C{c}_{b}" for c in range(m)]) + ")" for a in range(m)]
-                _solve_lines(e, m, "M", rhs, [f"t{a}" for a in range(m)], "return 3, False")
+                _solve_lines(e, m, "M", rhs, [f"t{a}" for a in range(m)], "st_ = 3")
                 for a in range(m):
                     e(f"nn2 += t{a} * t{a}")
         e(f"phi += np.sqrt(nn2) * np.sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn")
     for a in range(m):
         e(f"v{a} += phi * _switch(S{a}, ci[2], cf[3])")
     _solve_lines(e, m, "CB", [f"v{a}" for a in range(m)], [f"z{a}" for a in range(m)],
-                 "return 3, False")
+                 "st_ = 3")
     e("sat = False")
     for a in range(m):
         e(f"ua = -z{a}")
@@ -247,7 +250,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     e("rhod[k] -= cf[5] * rho[k]", 2)
     e("if rho[k] >= cf[6] and rhod[k] > 0.0:", 2)
     e("rhod[k] = 0.0", 3)
-    e("return 0, sat")
+    e("return st_, sat")
     return "\n".join(e.lines) + "\n"
 
 
