@@ -203,3 +203,20 @@ def test_specialised_kernel_equals_generic(paper_config, corrected_design):
         assert fast.status == generic.status == "completed"
         assert np.max(np.abs(fast.x - generic.x)) < 1e-12
         assert np.max(np.abs(fast.u - generic.u)) < 1e-9
+
+
+def test_run_with_other_disturbance_values(paper_config, corrected_design):
+    from fuzzysmc.errors import SimulationError
+    from fuzzysmc.sim.engine import prepare, run
+
+    c = paper_config
+    spec = smc_controller(c.model, corrected_design, c.controller)
+    sim = replace(c.simulation, horizon=0.2)
+    loop = prepare(c.plant, spec, sim, c.disturbance)
+    louder = c.disturbance.scaled(3.0)
+    direct = simulate(c.plant, spec, sim, louder)
+    via_run = run(loop, dist=prepare(c.plant, spec, sim, louder).dist)
+    assert np.array_equal(direct.x, via_run.x)
+    other = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0]]))  # rule-weighted: another structure
+    with pytest.raises(SimulationError, match="structure"):
+        run(loop, dist=prepare(c.plant, spec, sim, other).dist)

@@ -14,7 +14,7 @@ import numpy as np
 from ..control.options import CDOT_MODES, SWITCHING, ControllerOptions
 from ..control.surface import require_premise_rates
 from ..design.result import DesignResult
-from ..errors import ConfigError, DimensionError
+from ..errors import ConfigError, DimensionError, SimulationError
 from ..fuzzy._compiled import encode_unique
 from ..fuzzy.model import TSModel
 from ..plants.base import Plant
@@ -112,6 +112,7 @@ class Loop:
     is_smc: bool
     label: str
     names: tuple
+    dist_struct: tuple = ()
 
 
 def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOptions,
@@ -170,9 +171,14 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     )
     kind = "smc" if is_smc else "feedback"
     unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
+    dist_struct = (
+        tuple((int(row[0]), int(row[1])) for row in dist.sinusoids),
+        tuple(int(row[0]) for row in dist.steps),
+        bool(noise.shape[0] > 1),
+    )
     kernel = specialised_kernel(model.n, model.m, model.r, model.p, grades.uidx, grades.uneg,
                                 kind, opt.cdot, plant.compiled_rhs, unroll=unroll,
-                                ukind=grades.ukind)
+                                ukind=grades.ukind, dist_struct=dist_struct)
     rhs_arg = 0
     return Loop(
         rhs=rhs_arg, kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
@@ -185,6 +191,7 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
         record_every=int(sim.record_every), divergence_bound=float(sim.divergence_bound),
         band=float(sim.reaching_band), settle_fraction=float(sim.settling_fraction),
         n=model.n, m=model.m, r=model.r, is_smc=is_smc, label=controller.label,
+        dist_struct=dist_struct,
         names=(plant.state_names, getattr(plant, "state_units", ()), plant.input_names,
                getattr(plant, "input_units", ())),
     )
@@ -192,7 +199,18 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
 
 def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None = None,
         dist: tuple | None = None) -> SimulationResult:
-    """Integrate a prepared loop (optionally with other plant parameters, x0 or disturbance)."""
+    """Integrate a prepared loop (optionally with other plant parameters, x0 or disturbance).
+
+    A replacement ``dist`` (the tuple of :class:`Loop`.dist) must have the same structure
+    (channels, rule weighting, steps, noise on/off) as the loop's: the kernel is specialised
+    to it. Only amplitudes, frequencies, phases, step times and noise values may change.
+    """
+    if dist is not None:
+        struct = (tuple((int(r[0]), int(r[1])) for r in dist[0]),
+                  tuple(int(r[0]) for r in dist[1]), bool(dist[2].shape[0] > 1))
+        if struct != loop.dist_struct:
+            raise SimulationError("run(dist=...): the disturbance structure differs from the "
+                                  "prepared loop's; call prepare() with it")
     p = loop.plant_p if plant_p is None else np.ascontiguousarray(plant_p, dtype=float)
     x0v = loop.x0 if x0 is None else np.asarray(x0, dtype=float)
     dsin, dstep, noise, nhold, nch, need_h = loop.dist if dist is None else dist
