@@ -22,6 +22,21 @@ from fuzzysmc.sim.engine import prepare, run
 from fuzzysmc.sim.reference import simulate_reference
 
 CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
+EQ_CONFIG = Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum_equations.toml"
+
+
+def _engine_ns(cfg, res, repeats: int) -> tuple[float, float]:
+    spec = smc_controller(cfg.model, res, cfg.controller)
+    loop = prepare(cfg.plant, spec, cfg.simulation, cfg.disturbance)
+    t0 = time.perf_counter()
+    run(loop)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(loop)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) / loop.n_steps * 1e9, first
 
 
 def main() -> None:
@@ -50,6 +65,10 @@ def main() -> None:
                            n_steps=args.ref_steps)
         ref_times.append(time.perf_counter() - t0)
     reference = statistics.median(ref_times) / args.ref_steps * 1e9
+    # the same loop with the plant given as equations (issue «general»: within 1.5x)
+    eq_cfg = load_config(EQ_CONFIG)
+    eq_ns, _ = _engine_ns(eq_cfg, res, args.repeats)
+    builtin_ns, _ = _engine_ns(cfg, res, args.repeats)
     out = {
         "engine_ns_per_step": engine,
         "reference_ns_per_step": reference,
@@ -57,6 +76,8 @@ def main() -> None:
         "steps": loop.n_steps,
         "first_call_s": first,
         "first_call_minus_run_s": first - statistics.median(times),
+        "equations_plant_ns_per_step": eq_ns,
+        "equations_over_builtin": eq_ns / builtin_ns,
     }
     print(json.dumps(out) if args.json else "\n".join(f"{k}: {v:.4g}" for k, v in out.items()))
 

@@ -182,13 +182,19 @@ def _plant(table: dict | None) -> Plant | None:
     if table is None:
         return None
     _expect_table(table, "plant")
+    if table.get("type") == "equations":
+        from .plants.equations import plant_from_config
+
+        return plant_from_config(table)
     _check_keys(table, ("type", "params"), "plant")
     if "type" not in table:
-        raise ConfigError(f"missing; expected one of {', '.join(REGISTRY)}", key="plant.type")
+        raise ConfigError(f"missing; expected one of {', '.join(REGISTRY)}, equations",
+                          key="plant.type")
     name = table["type"]
     if name not in REGISTRY:
         raise ConfigError(
-            f"unknown plant {name!r}; expected one of {', '.join(REGISTRY)}", key="plant.type"
+            f"unknown plant {name!r}; expected one of {', '.join(REGISTRY)}, equations",
+            key="plant.type"
         )
     cls = REGISTRY[name]
     params_table = _expect_table(table.get("params", {}), "plant.params")

@@ -1,0 +1,311 @@
+"""Plants given as equations in the config, parsed safely, differentiated symbolically and
+compiled to a numba right-hand side.
+
+``[plant] type = "equations"`` with ``states`` and ``inputs`` (names), ``[plant.params]``,
+optional ``[plant.define]`` helpers (in order, each may use the earlier ones) and
+``[plant.equations]`` with one ``d<state>`` entry per state. The disturbance acts with the
+input: every input ``u`` in the equations is replaced by ``u + d``.
+
+Safety: every expression is parsed with :mod:`ast` and only numbers, the declared names and
+the functions ``sin cos tan exp log sqrt tanh sinh cosh asin acos atan abs`` with ``+ - * / **``
+are accepted; the tree is converted to sympy by hand, nothing is passed to ``eval``.
+
+SDC form (f(x, u) = A(x) x + B(x) u): B = df/du (the equations must be affine in u); each
+additive term of the numerator of f(x, 0) is assigned to a state: a polynomial factor x_j
+first, else a factor sin(x_j) written x_j sinc(x_j). For the cart-pendulum this is the split
+of the built-in plant, so both give the same operating-point models.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import hashlib
+import importlib.util
+import os
+import sys
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import Plant
+
+__all__ = ["EquationPlant", "plant_from_config"]
+
+_FUNCS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "asin", "acos",
+          "atan", "abs")
+_BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
+
+
+def _to_sympy(text: str, names: dict, key: str):
+    """Parse ``text`` into a sympy expression over ``names`` (safe: whitelisted AST only)."""
+    import sympy as sp
+
+    if not isinstance(text, str | int | float) or isinstance(text, bool):
+        raise ConfigError("expected an expression string", key=key)
+    try:
+        tree = ast.parse(str(text).strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ConfigError(f"syntax error in {text!r} ({exc.msg})", key=key) from None
+    funcs = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "exp": sp.exp, "log": sp.log,
+             "sqrt": sp.sqrt, "tanh": sp.tanh, "sinh": sp.sinh, "cosh": sp.cosh,
+             "asin": sp.asin, "acos": sp.acos, "atan": sp.atan, "abs": sp.Abs}
+
+    def conv(node):
+        if isinstance(node, ast.Expression):
+            return conv(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, int | float) \
+                and not isinstance(node.value, bool):
+            return sp.Float(node.value) if isinstance(node.value, float) else sp.Integer(node.value)
+        if isinstance(node, ast.Name):
+            if node.id in names:
+                return names[node.id]
+            if node.id == "pi":
+                return sp.pi
+            raise ConfigError(f"unknown symbol {node.id!r} in {text!r}", key=key)
+        if isinstance(node, ast.BinOp) and isinstance(node.op, _BINOPS):
+            a, b = conv(node.left), conv(node.right)
+            op = node.op
+            if isinstance(op, ast.Add):
+                return a + b
+            if isinstance(op, ast.Sub):
+                return a - b
+            if isinstance(op, ast.Mult):
+                return a * b
+            if isinstance(op, ast.Div):
+                return a / b
+            return a**b
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
+            v = conv(node.operand)
+            return -v if isinstance(node.op, ast.USub) else v
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
+                and node.func.id in funcs and len(node.args) == 1 and not node.keywords:
+            return funcs[node.func.id](conv(node.args[0]))
+        raise ConfigError(
+            f"unsupported syntax in {text!r}: use numbers, declared names, + - * / ** and "
+            f"{', '.join(_FUNCS)}", key=key)
+
+    return conv(tree)
+
+
+def _check_division(expr, key: str) -> None:
+    import sympy as sp
+
+    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise ConfigError("division by zero", key=key)
+    for pw in expr.atoms(sp.Pow):
+        if pw.exp.is_negative and sp.simplify(pw.base) == 0:
+            raise ConfigError(f"division by an expression that is identically zero: {pw.base}",
+                              key=key)
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
+    path = Path(root) / "plants"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+class EquationPlant(Plant):
+    """A plant whose right-hand side is given as expressions (see the module docstring)."""
+
+    name = "equations"
+
+    def __init__(self, spec: dict, params=None):
+        import sympy as sp
+
+        self.spec = spec
+        states, inputs = spec["states"], spec["inputs"]
+        self.n, self.m = len(states), len(inputs)  # type: ignore[misc]
+        self.state_names = tuple(states)  # type: ignore[misc]
+        self.state_units = tuple(spec.get("units", [""] * self.n))  # type: ignore[misc]
+        self.input_names = tuple(inputs)  # type: ignore[misc]
+        self.input_units = ("",) * self.m  # type: ignore[misc]
+        pnames = tuple(spec["params"])
+        self.Params = dataclasses.make_dataclass(  # type: ignore[misc]
+            "EquationParams", [(k, float, dataclasses.field(default=float(v)))
+                               for k, v in spec["params"].items()], frozen=True)
+        self.params = params if params is not None else self.Params()
+        self._x = sp.symbols(list(states), real=True)
+        self._u = sp.symbols(list(inputs), real=True)
+        self._d = sp.symbols([f"d__{k}" for k in range(self.m)], real=True)
+        self._p = sp.symbols(list(pnames), real=True)
+        self._t = sp.Symbol("t", real=True)
+        names = {s.name: s for s in (*self._x, *self._u, *self._p)}
+        names["t"] = self._t
+        for k, text in spec.get("define", {}).items():
+            key = f"plant.define.{k}"
+            if k in names:
+                raise ConfigError("a helper may not reuse a state, input or parameter name", key=key)
+            names[k] = _to_sympy(text, names, key)
+        eqs = spec["equations"]
+        expected = [f"d{s}" for s in states]
+        if sorted(eqs) != sorted(expected):
+            raise ConfigError(
+                f"expected exactly one equation per state: {', '.join(expected)}; got "
+                f"{', '.join(eqs) or 'none'}", key="plant.equations")
+        sub = {u: u + d for u, d in zip(self._u, self._d, strict=True)}
+        self._f = []
+        for s in states:
+            key = f"plant.equations.d{s}"
+            expr = _to_sympy(eqs[f"d{s}"], names, key)
+            _check_division(expr, key)
+            self._f.append(expr.xreplace(sub))
+        self._key = hashlib.sha256(repr((states, inputs, pnames, [str(e) for e in self._f]))
+                                   .encode()).hexdigest()[:16]
+        self._build_numeric()
+
+    # -- symbolic products ----------------------------------------------------------------
+    def _build_numeric(self) -> None:
+        import sympy as sp
+
+        X, U, D, P, t = self._x, self._u, self._d, self._p, self._t
+        F = sp.Matrix(self._f)
+        zero_d = {d: 0 for d in D}
+        args = (t, *X, *U, *D, *P)
+        self._f_num = sp.lambdify(args, list(F), "numpy")
+        Fd0 = F.xreplace(zero_d)
+        self._jx = sp.lambdify((*X, *U, *P), Fd0.jacobian(sp.Matrix(X)), "numpy")
+        self._ju = sp.lambdify((*X, *U, *P), Fd0.jacobian(sp.Matrix(U)), "numpy")
+        Bx = Fd0.jacobian(sp.Matrix(U))
+        for i in range(self.n):
+            for k in range(self.m):
+                if sp.simplify(sp.diff(Bx[i, k], U[k])) != 0:
+                    self._sdc = None
+                    self._sdc_error = (f"equation d{self.state_names[i]} is not affine in "
+                                       f"{U[k]}: no SDC form; use source = 'jacobian'")
+                    return
+        F0 = Fd0.xreplace({u: 0 for u in U})
+        A = sp.zeros(self.n, self.n)
+        for i in range(self.n):
+            num, den = sp.fraction(sp.together(F0[i]))
+            # sin(x1 + x2) -> sin x1 cos x2 + cos x1 sin x2, so every term has a single-state factor
+            for term in sp.Add.make_args(sp.expand(sp.expand_trig(num))):
+                if term == 0:
+                    continue
+                j, coeff = self._assign(term)
+                if j is None:
+                    self._sdc = None
+                    self._sdc_error = (f"equation d{self.state_names[i]}: term {term} does not "
+                                       "vanish at x = 0 or cannot be split into A(x) x")
+                    return
+                A[i, j] += coeff / den
+        self._sdc = (sp.lambdify((*X, *P), A, "numpy"), sp.lambdify((*X, *U, *P), Bx, "numpy"))
+        self._sdc_error = ""
+
+    def _assign(self, term):
+        import sympy as sp
+
+        powers = term.as_powers_dict()
+        for j, xj in enumerate(self._x):
+            e = sp.sympify(powers.get(xj, 0))
+            if e.is_number and e >= 1:
+                return j, sp.simplify(term / xj)
+        for j, xj in enumerate(self._x):
+            if term.has(sp.sin(xj)):
+                return j, term.xreplace({sp.sin(xj): xj * sp.sinc(xj)}) / xj
+        return None, None
+
+    # -- protocol ---------------------------------------------------------------------------
+    def param_vector(self, params=None) -> np.ndarray:
+        params = params if params is not None else self.params
+        return np.array([float(getattr(params, f.name)) for f in dataclasses.fields(params)])
+
+    def with_params(self, **changes) -> EquationPlant:
+        return EquationPlant(self.spec, dataclasses.replace(self.params, **changes))
+
+    def f(self, t, x, u, d, params=None):
+        p = self.param_vector(params)
+        vals = self._f_num(t, *np.asarray(x), *np.atleast_1d(u), *np.atleast_1d(d), *p)
+        return np.array(vals)
+
+    def jacobian(self, x, u, params=None):
+        p = self.param_vector(params)
+        args = (*np.asarray(x, float), *np.atleast_1d(np.asarray(u, float)), *p)
+        return (np.array(self._jx(*args), dtype=float).reshape(self.n, self.n),
+                np.array(self._ju(*args), dtype=float).reshape(self.n, self.m))
+
+    def sdc(self, x, params=None):
+        if self._sdc is None:
+            raise ConfigError(self._sdc_error, key="model.source")
+        p = self.param_vector(params)
+        x = np.asarray(x, float)
+        A = np.array(self._sdc[0](*x, *p), dtype=float).reshape(self.n, self.n)
+        B = np.array(self._sdc[1](*x, *np.zeros(self.m), *p), dtype=float).reshape(self.n,
+                                                                                     self.m)
+        return A, B
+
+    @cached_property
+    def compiled_rhs(self):
+        """A numba ``rhs(t, x, u, d, p, out)`` generated from the equations (cached on disk)."""
+        import sympy as sp
+
+        name = f"fuzzysmc_plant_{self._key}"
+        if name in sys.modules:
+            return sys.modules[name].rhs
+        repl, reduced = sp.cse(self._f)
+        lines = ['"""Generated by fuzzysmc.plants.equations; do not edit."""', "import math", "",
+                 "import numba", "", "",
+                 '@numba.njit(cache=True, nogil=True, error_model="numpy")',
+                 "def rhs(t, x, u, d, p, out):"]
+        for k, s in enumerate(self._x):
+            lines.append(f"    {s.name} = x[{k}]")
+        for k, s in enumerate(self._u):
+            lines.append(f"    {s.name} = u[{k}]")
+        for k, s in enumerate(self._d):
+            lines.append(f"    {s.name} = d[{k}]")
+        for k, s in enumerate(self._p):
+            lines.append(f"    {s.name} = p[{k}]")
+        for sym, expr in repl:
+            lines.append(f"    {sym} = {sp.pycode(expr)}")
+        for i, expr in enumerate(reduced):
+            lines.append(f"    out[{i}] = {sp.pycode(expr)}")
+        body = "\n".join(lines) + "\n"
+        path = _cache_dir() / f"{name}.py"
+        if not path.exists() or path.read_text() != body:
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(body)
+            os.replace(tmp, path)
+        folder = str(path.parent)
+        if folder not in sys.path:
+            sys.path.insert(0, folder)  # generated kernels import this module by name
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        return module.rhs
+
+
+def plant_from_config(table: dict) -> EquationPlant:
+    """Validate a ``[plant] type = "equations"`` table and build the plant."""
+    from .._validate import eval_number
+
+    allowed = ("type", "states", "inputs", "params", "define", "equations", "units")
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"unknown key; expected one of {', '.join(allowed)}",
+                              key=f"plant.{k}")
+    spec: dict = {}
+    for k in ("states", "inputs"):
+        v = table.get(k)
+        if not isinstance(v, list) or not v or not all(isinstance(s, str) and s.isidentifier()
+                                                       for s in v):
+            raise ConfigError("expected a non-empty list of names", key=f"plant.{k}")
+        spec[k] = list(v)
+    params = table.get("params", {})
+    if not isinstance(params, dict):
+        raise ConfigError("expected a table", key="plant.params")
+    spec["params"] = {k: eval_number(v, key=f"plant.params.{k}") for k, v in params.items()}
+    for k in ("define", "equations"):
+        v = table.get(k, {})
+        if not isinstance(v, dict):
+            raise ConfigError("expected a table", key=f"plant.{k}")
+        spec[k] = dict(v)
+    if "units" in table:
+        spec["units"] = list(table["units"])
+    names = spec["states"] + spec["inputs"] + list(spec["params"])
+    if len(set(names)) != len(names):
+        raise ConfigError("states, inputs and parameters need distinct names", key="plant")
+    return EquationPlant(spec)
