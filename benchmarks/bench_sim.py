@@ -25,7 +25,8 @@ CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 EQ_CONFIG = Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum_equations.toml"
 
 
-def _engine_ns(cfg, res, repeats: int) -> tuple[float, float]:
+def _engine_ns(cfg, res, repeats: int) -> tuple[float, float, float]:
+    """(median ns/step, first-call seconds, median run seconds) of the config's loop."""
     spec = smc_controller(cfg.model, res, cfg.controller)
     loop = prepare(cfg.plant, spec, cfg.simulation, cfg.disturbance)
     t0 = time.perf_counter()
@@ -36,7 +37,8 @@ def _engine_ns(cfg, res, repeats: int) -> tuple[float, float]:
         t0 = time.perf_counter()
         run(loop)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times) / loop.n_steps * 1e9, first
+    median = statistics.median(times)
+    return median / loop.n_steps * 1e9, first, median
 
 
 def main() -> None:
@@ -48,16 +50,7 @@ def main() -> None:
     cfg = load_config(CONFIG)
     res = design(cfg.model, cfg.design)
     spec = smc_controller(cfg.model, res, cfg.controller)
-    loop = prepare(cfg.plant, spec, cfg.simulation, cfg.disturbance)
-    t0 = time.perf_counter()
-    run(loop)
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        run(loop)
-        times.append(time.perf_counter() - t0)
-    engine = statistics.median(times) / loop.n_steps * 1e9
+    engine, first, median_run = _engine_ns(cfg, res, args.repeats)
     ref_times = []
     for _ in range(max(1, args.repeats // 2)):
         t0 = time.perf_counter()
@@ -67,15 +60,15 @@ def main() -> None:
     reference = statistics.median(ref_times) / args.ref_steps * 1e9
     # the same loop with the plant given as equations (issue «general»: within 1.5x)
     eq_cfg = load_config(EQ_CONFIG)
-    eq_ns, _ = _engine_ns(eq_cfg, res, args.repeats)
-    builtin_ns, _ = _engine_ns(cfg, res, args.repeats)
+    eq_ns, _, _ = _engine_ns(eq_cfg, res, args.repeats)
+    builtin_ns, _, _ = _engine_ns(cfg, res, args.repeats)
     out = {
         "engine_ns_per_step": engine,
         "reference_ns_per_step": reference,
         "ratio": reference / engine,
-        "steps": loop.n_steps,
+        "steps": cfg.simulation.n_steps,
         "first_call_s": first,
-        "first_call_minus_run_s": first - statistics.median(times),
+        "first_call_minus_run_s": first - median_run,
         "equations_plant_ns_per_step": eq_ns,
         "equations_over_builtin": eq_ns / builtin_ns,
     }

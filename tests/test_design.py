@@ -166,3 +166,18 @@ def test_design_cli(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert code == 1 and out["verdict"] == "infeasible" and "Q" in out
     assert out["cross_check"]["agrees"] is True
+
+
+def test_gain_bound_is_imposed_and_rechecked(paper_config):
+    m = paper_config.model
+    opts = replace(paper_config.design, x_min=1.0, trace_bound=1e4, gain_bound=500.0)
+    res = design(m, opts)
+    assert res.verdict == "certified"
+    assert max(np.linalg.norm(Fj, 2) for Fj in res.F) <= 500.0 * (1 + 1e-6)
+    # with X >= I the PDC gains K_j = -F_j X^-1 obey the same bound
+    assert max(np.linalg.norm(Fj @ np.linalg.inv(res.X), 2) for Fj in res.F) <= 500.0 * (1 + 1e-6)
+    # an unbounded design rechecked against a small bound is refused
+    free = design(m, replace(paper_config.design, x_min=1.0, trace_bound=1e4))
+    cert = certify(m.A, m.B, method="corrected", X=free.X, G=free.G, W=free.W, F=free.F,
+                   gain_bound=500.0)
+    assert not cert.passed and any("gain bound" in r for r in cert.reasons)

@@ -68,6 +68,10 @@ class CompareOptions:
         Q = lqr_q I, R = lqr_r I.
     umax : float
         Actuator limit applied to every controller (inf: none).
+    pdc_gain_bound : float
+        PDC designed with X >= I, trace X <= 1e4 and ||F_j|| <= pdc_gain_bound, so that
+        ||K_j|| <= pdc_gain_bound (unbounded margin maximisation gives gains of 1e4 to 1e9
+        that no fixed step can integrate).
     """
 
     controllers: tuple = CONTROLLERS
@@ -78,6 +82,7 @@ class CompareOptions:
     lqr_q: float = 1.0
     lqr_r: float = 1.0
     umax: float = float("inf")
+    pdc_gain_bound: float = 1000.0
 
 
 def options_from_config(cfg: Config) -> CompareOptions:
@@ -87,7 +92,7 @@ def options_from_config(cfg: Config) -> CompareOptions:
     if not isinstance(table, dict):
         raise ConfigError("expected a table", file=cfg.path, key=key)
     allowed = {"controllers", "disturbance_scale", "perturb", "fixed_epsilon", "gain_max",
-               "lqr_q", "lqr_r", "umax"}
+               "lqr_q", "lqr_r", "umax", "pdc_gain_bound"}
     for k in table:
         if k not in allowed:
             raise ConfigError(f"unknown key; expected one of {', '.join(sorted(allowed))}",
@@ -99,7 +104,8 @@ def options_from_config(cfg: Config) -> CompareOptions:
             raise ConfigError(f"expected a list drawn from {', '.join(CONTROLLERS)}",
                               file=cfg.path, key=f"{key}.controllers")
         kw["controllers"] = tuple(ctrls)
-    for name in ("disturbance_scale", "fixed_epsilon", "gain_max", "lqr_q", "lqr_r", "umax"):
+    for name in ("disturbance_scale", "fixed_epsilon", "gain_max", "lqr_q", "lqr_r", "umax",
+                 "pdc_gain_bound"):
         if name in table:
             value = eval_number(table[name], key=f"{key}.{name}") if table[name] != "inf" \
                 else float("inf")
@@ -118,6 +124,10 @@ def options_from_config(cfg: Config) -> CompareOptions:
                                   key=f"{key}.perturb.{name}")
             pairs.append((name, eval_number(frac, key=f"{key}.perturb.{name}")))
         kw["perturb"] = tuple(pairs)
+    elif cfg.plant is not None:
+        # the default +-20 % on m and l, for the parameters this plant has
+        kw["perturb"] = tuple((n, f) for n, f in CompareOptions.perturb
+                              if n in cfg.plant.param_names())
     return CompareOptions(**kw)
 
 
@@ -205,7 +215,8 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
     mb = identical_b_model(model)
     designs["identical_b_model"] = mb
     designs["identical_b"] = design_corrected(mb, cfg.design)
-    designs["pdc"] = design_pdc(model, cfg.design)
+    designs["pdc"] = design_pdc(model, replace(cfg.design, x_min=1.0, trace_bound=1e4,
+                                               gain_bound=opts.pdc_gain_bound))
     A0, B0 = (linearize(cfg.plant, np.zeros(model.n)) if cfg.plant is not None
               else model.blend(model.memberships(np.zeros(model.n))[0]))
     K, _ = lqr_gain(A0, B0, opts.lqr_q * np.eye(model.n), opts.lqr_r * np.eye(model.m))
@@ -255,7 +266,7 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
             "identical_b": {"verdict": designs["identical_b"].verdict,
                             "common_B": mb.B[0].tolist(),
                             "max_abs_B_mismatch": float(np.max(np.abs(model.B - mb.B)))},
-            "pdc": {"verdict": designs["pdc"].verdict,
+            "pdc": {"verdict": designs["pdc"].verdict, "gain_bound": opts.pdc_gain_bound,
                     "vertex_max_real_eig": designs["pdc"].vertex_max_real_eig,
                     "K": designs["pdc"].K.tolist()},
             "lqr": {"K": K.tolist(), "Q": opts.lqr_q, "R": opts.lqr_r},
@@ -283,8 +294,8 @@ def _report(summary: dict) -> Document:
         f"corrected surface design: {d['corrected']}",
         f"identical-B design (common B = average, largest |B_i - B| = "
         f"{_fmt(d['identical_b']['max_abs_B_mismatch'])}): {d['identical_b']['verdict']}",
-        f"PDC design: {d['pdc']['verdict']} (vertex loops max Re = "
-        f"{_fmt(d['pdc']['vertex_max_real_eig'])})",
+        f"PDC design (||K_j|| <= {d['pdc']['gain_bound']:g}): {d['pdc']['verdict']} (vertex "
+        f"loops max Re = {_fmt(d['pdc']['vertex_max_real_eig'])})",
         f"LQR at the origin with Q = {d['lqr']['Q']:g} I, R = {d['lqr']['R']:g} I",
     ] + ([f"fixed switching gain needed in the config's scenario (bisection, epsilon = "
           f"{summary['fixed_gain']['epsilon']:g}): {_fmt(summary['fixed_gain']['gain'])}, "

@@ -100,6 +100,7 @@ def certify(
     relaxation: str = "tanaka-wang",
     cert_tol: float = 1e-7,
     grid_resolution: int = 50,
+    gain_bound: float = float("inf"),
 ) -> Certificate:
     """Recheck a design in NumPy, independently of the solver.
 
@@ -110,7 +111,7 @@ def certify(
     3. B(h) has full column rank and C(h) B(h) is invertible on the simplex grid (P-1);
     4. the frozen-h reduced sliding dynamics are Hurwitz on the grid (P-2);
     5. corrected method: the un-relaxed blended condition sym(A(h) X + B(h) F(h)) + 2 alpha X < 0
-       on the grid.
+       on the grid, and ||F_j|| <= gain_bound when one is set.
     """
     blocks = (
         paper_lmi_blocks(A, B, X)
@@ -153,6 +154,10 @@ def certify(
             f"frozen-h sliding dynamics unstable: max Re(lambda) = {sliding:+.4f} at h = "
             f"{np.array2string(h_worst, precision=3)}"
         )
+    if method != "paper" and np.isfinite(gain_bound):
+        worst_f = max(float(np.linalg.norm(Fj, 2)) for Fj in F)
+        if worst_f > gain_bound * (1 + 1e-6):
+            reasons.append(f"||F_j|| = {worst_f:.4g} exceeds the gain bound {gain_bound:g}")
     if method != "paper" and not blended < 0:
         reasons.append(f"blended condition not negative on the grid (max eigenvalue {blended:.3e})")
     return Certificate(

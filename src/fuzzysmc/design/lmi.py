@@ -112,7 +112,8 @@ def _svec_to_matrix(v: np.ndarray, n: int) -> np.ndarray:
 
 
 # -- solving -----------------------------------------------------------------------------
-def _solve_margin(lmis: AffineLMIs, n: int, options: DesignOptions, *, condition: bool = False):
+def _solve_margin(lmis: AffineLMIs, n: int, options: DesignOptions, *, condition: bool = False,
+                  gains: tuple[int, int] | None = None):
     """max t s.t. L_k(v) + t I <= 0, x_min I <= X, trace X <= trace_bound.
 
     With ``condition``: min kappa s.t. L_k(v) + condition_margin I <= 0, I <= X <= kappa I.
@@ -126,17 +127,26 @@ def _solve_margin(lmis: AffineLMIs, n: int, options: DesignOptions, *, condition
     nx = E.shape[0]
     v = cp.Variable(lmis.nv)
     Xexpr = cp.reshape(E.reshape(nx, n * n).T @ v[:nx], (n, n), order="C")
+    gain_cons = []
+    if gains is not None and np.isfinite(options.gain_bound):
+        # ||F_j|| <= kappa  <=>  [[kappa I, F_j], [F_j^T, kappa I]] >= 0
+        r_, m_ = gains
+        nf = m_ * n
+        kap = options.gain_bound
+        for j in range(r_):
+            Fj = cp.reshape(v[nx + j * nf : nx + (j + 1) * nf], (m_, n), order="C")
+            gain_cons.append(cp.bmat([[kap * np.eye(m_), Fj], [Fj.T, kap * np.eye(n)]]) >> 0)
     if condition:
         kappa = cp.Variable()
         cons = lmis.constraints(v, options.condition_margin)
-        cons += [Xexpr >> np.eye(n), Xexpr << kappa * np.eye(n)]
+        cons += [Xexpr >> np.eye(n), Xexpr << kappa * np.eye(n)] + gain_cons
         prob = cp.Problem(cp.Minimize(kappa), cons)
         target = kappa
     else:
         t = cp.Variable()
         cons = lmis.constraints(v, t)
         cons += [Xexpr >> options.x_min * np.eye(n), cp.trace(Xexpr) <= options.trace_bound,
-                 t <= 1e6]
+                 t <= 1e6] + gain_cons
         prob = cp.Problem(cp.Maximize(t), cons)
         target = t
     t_build = time.perf_counter() - t0
@@ -282,7 +292,7 @@ def _corrected_once(model: TSModel, options: DesignOptions, alpha: float):
     r, n, m = model.r, model.n, model.m
     lmis = _corrected_lmis(A, B, alpha, options.relaxation)
     status, value, vec, timings = _solve_margin(
-        lmis, n, options, condition=options.objective == "condition"
+        lmis, n, options, condition=options.objective == "condition", gains=(r, m)
     )
     if vec is None:
         return status, value, None, None, None, timings
@@ -293,7 +303,7 @@ def _corrected_once(model: TSModel, options: DesignOptions, alpha: float):
     P = np.linalg.inv(X)
     cert = certify(A, B, method="corrected", X=X, G=P, W=P, F=F, alpha=alpha,
                    relaxation=options.relaxation, cert_tol=options.cert_tol,
-                   grid_resolution=options.grid_resolution)
+                   grid_resolution=options.grid_resolution, gain_bound=options.gain_bound)
     timings["certificate_s"] = time.perf_counter() - t0
     return status, value, X, F, cert, timings
 

@@ -48,6 +48,9 @@ class DesignOptions:
         below -cert_tol * scale, with scale the largest LMI norm.
     grid_resolution : int
         Simplex lattice resolution used by the certificate.
+    gain_bound : float
+        Corrected/PDC conditions only: ||F_j|| <= gain_bound for every j (an LMI); with
+        x_min >= 1 this bounds the PDC gains ||K_j|| = ||F_j X^-1|| <= gain_bound. inf: none.
     condition_margin : float
         Margin imposed by the ``condition`` objective (X >= I there, so margins are O(1)).
     alpha_max : float
@@ -66,6 +69,7 @@ class DesignOptions:
     cert_tol: float = 1e-7
     grid_resolution: int = 50
     condition_margin: float = 1.0
+    gain_bound: float = float("inf")
     alpha_max: float = 20.0
     bisection_steps: int = 14
 
@@ -80,7 +84,8 @@ class DesignOptions:
                     f"unknown value {getattr(self, name)!r}; expected one of {', '.join(allowed)}",
                     key=f"design.{name}",
                 )
-        for name in ("trace_bound", "x_min", "min_margin", "cert_tol", "alpha_max", "condition_margin"):
+        for name in ("trace_bound", "x_min", "min_margin", "cert_tol", "alpha_max", "condition_margin",
+                     "gain_bound"):
             if not float(getattr(self, name)) > 0:
                 raise ConfigError("expected a number > 0", key=f"design.{name}")
         if self.alpha < 0:

@@ -475,6 +475,11 @@ def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, u
                 if hold_steps <= 1:
                     status, sat = _controller(xs, rs, md, cf, ci, ws, hs, dhs, u, rhod, S)
                     if status != 0:
+                        # a stage state that is no longer finite is a divergence of the
+                        # discretised loop (e.g. a stiff gain for this step), not a law failure
+                        for a in range(n):
+                            if not math.isfinite(xs[a]):
+                                status = 1
                         t_event = ts
                         steps_done = k
                         continue
