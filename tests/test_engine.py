@@ -220,3 +220,22 @@ def test_run_with_other_disturbance_values(paper_config, corrected_design):
     other = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0]]))  # rule-weighted: another structure
     with pytest.raises(SimulationError, match="structure"):
         run(loop, dist=prepare(c.plant, spec, sim, other).dist)
+
+
+def test_generic_kernel_large_structure_equals_reference():
+    # r = 32, n = 10, m = 2: too large to unroll (n*n*r > 600), so the generic kernel runs
+    from fuzzysmc.sim._codegen import can_specialise
+
+    model = random_ts(5, r=32, n=10, m=2, chain=True)
+    assert not can_specialise(model.n, model.m, model.r, model.p)
+    rng = np.random.default_rng(1)
+    X = np.eye(10) + 0.1 * rng.normal(size=(10, 10))
+    P = np.linalg.inv(X @ X.T)
+    from fuzzysmc.sim.engine import ControllerSpec
+
+    spec = ControllerSpec("smc", model, P, P, np.zeros((32, 2, 10)),
+                          ControllerOptions(epsilon=0.2, gamma0=0.5, gamma1=0.5, cdot="exact",
+                                            switching="sat", boundary_layer=0.5), "generic")
+    sim = SimulationOptions(x0=tuple(0.1 * rng.normal(size=10)), step=1e-3)
+    dist = Disturbance(np.array([[0, -1, 0.1, 2.0, 0.0], [1, 3, 0.05, 1.0, 0.3]]))
+    _compare(None, spec, sim, dist, 150)
