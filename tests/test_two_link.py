@@ -28,3 +28,17 @@ def test_two_link_m2_end_to_end(tmp_path):
     assert S.shape[1] == 2
     tail = S[S.shape[0] // 2:]
     assert np.all(np.max(np.abs(tail), axis=0) < 1e-2)  # both components on the surface
+
+
+def test_cstr_example(tmp_path):
+    from fuzzysmc.config import load_config
+
+    cstr = ROOT / "examples" / "cstr.toml"
+    cfg = load_config(cstr)
+    # the steady state is computed in [plant.define]: the deviation dynamics vanish at 0
+    assert np.max(np.abs(cfg.plant.f(0, np.zeros(2), [0.0], [0.0]))) < 1e-12
+    assert max(np.linalg.eigvals(A).real.max() for A in cfg.model.A) > 0  # open-loop unstable
+    code = main(["reproduce", "--config", str(cstr), "--out", str(tmp_path), "--quiet"])
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert code == 0 and res["corrected"]["verdict"] == "certified"
+    assert res["simulation"]["metrics"]["final_state_norm"] < 1e-2
