@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_json_atomic", "write_text_atomic", "write_bytes_atomic"]
+__all__ = ["write_json_atomic", "write_text_atomic", "write_bytes_atomic", "cache_dir",
+           "load_generated_module"]
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
@@ -33,3 +36,26 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 def write_json_atomic(path: str | os.PathLike, data) -> None:
     """Write JSON to ``path`` atomically."""
     write_text_atomic(path, json.dumps(data, indent=2) + "\n")
+
+
+def cache_dir(sub: str) -> Path:
+    """``FUZZYSMC_CACHE`` (default ``~/.cache/fuzzysmc``) / ``sub``, created if missing."""
+    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
+    path = Path(root) / sub
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def load_generated_module(folder: Path, name: str, source: str):
+    """Write generated ``source`` to ``folder/name.py`` (atomically, only when it changed) and
+    import it as module ``name``; numba caches its compiled functions beside the file."""
+    if name in sys.modules:
+        return sys.modules[name]
+    path = folder / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        write_text_atomic(path, source)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module

@@ -8,7 +8,7 @@ import operator
 
 import numpy as np
 
-from .errors import ConfigError, DimensionError
+from .errors import ConfigError
 
 __all__ = ["as_matrix", "as_vector", "eval_number"]
 
@@ -118,11 +118,3 @@ def as_matrix(
     if mat.shape != (exp_r, exp_c):
         raise ConfigError(f"expected shape ({exp_r}, {exp_c}), got {mat.shape}", key=key)
     return mat
-
-
-def check_shape(array: np.ndarray, shape: tuple[int, ...], name: str) -> np.ndarray:
-    """Return ``array`` as float, raising :class:`DimensionError` naming it if the shape differs."""
-    arr = np.asarray(array, dtype=float)
-    if arr.shape != tuple(shape):
-        raise DimensionError(f"{name}: expected shape {tuple(shape)}, got {arr.shape}")
-    return arr

@@ -238,7 +238,8 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
             del specs["fixed_gain_smc"]  # no gain below gain_max: reported in fixed_gain
     rows, figures = [], {}
     out.mkdir(parents=True, exist_ok=True)
-    for sc in _scenarios(cfg, opts):
+    scenarios = _scenarios(cfg, opts)  # built once: perturbed plants are not free (sympy)
+    for sc in scenarios:
         results = {}
         for name, spec in specs.items():
             row = {"scenario": sc["name"], "controller": name, "label": LABELS[name]}
@@ -259,7 +260,7 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
     summary = {
         "config": cfg.path,
         "scenarios": [{"name": s["name"], "label": s["label"], "params": s.get("params")}
-                      for s in _scenarios(cfg, opts)],
+                      for s in scenarios],
         "controllers": list(specs),
         "designs": {
             "corrected": designs["corrected"].verdict,

@@ -137,7 +137,7 @@ def run_reproduction(cfg: Config, out: Path, *, quiet: bool = False) -> tuple[di
     progress("model: building the T-S model from the plant")
     ref = cfg.reference
     model_info = {"n": model.n, "m": model.m, "r": model.r,
-                  "rules": [r for r in model.rule_names], "source": cfg.raw["model"].get("source", "sdc")}
+                  "rules": list(model.rule_names), "source": cfg.raw["model"].get("source", "sdc")}
     if ref is not None:
         dA = np.abs(model.A - ref["A"])
         dB = np.abs(model.B - ref["B"])

@@ -2,23 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import ConfigError
 from ..fuzzy.model import TSModel
 
-__all__ = ["premise_rate_matrix", "SurfaceSpec"]
-
-
-@dataclass(frozen=True, eq=False)
-class SurfaceSpec:
-    """C(h) = (B(h)^T G B(h))^-1 B(h)^T W (corrected: G = W = P; paper: G = Q^-1, W = I)."""
-
-    G: np.ndarray
-    W: np.ndarray
-    method: str = "corrected"
+__all__ = ["premise_rate_matrix", "require_premise_rates"]
 
 
 def premise_rate_matrix(model: TSModel) -> np.ndarray | None:

@@ -7,12 +7,15 @@ variables to canonicalise (see benchmarks/bench_design.py).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["sym_basis", "AffineLMIs"]
 
 
+@functools.lru_cache(maxsize=32)
 def sym_basis(n: int) -> np.ndarray:
     """Basis of symmetric n x n matrices: E_e = e_a e_b^T + e_b e_a^T (a < b), e_a e_a^T.
 
@@ -25,6 +28,7 @@ def sym_basis(n: int) -> np.ndarray:
     for e, (a, b) in enumerate(idx):
         E[e, a, b] = 1.0
         E[e, b, a] = 1.0
+    E.setflags(write=False)  # cached and shared
     return E
 
 
@@ -56,11 +60,4 @@ class AffineLMIs:
         for N, Cf, c0 in zip(self.sizes, self.coeffs, self.consts, strict=True):
             block = cp.reshape(sp.csr_matrix(Cf) @ v + c0, (N, N), order="C")
             out.append(block + t * np.eye(N) << 0)
-        return out
-
-    def evaluate(self, v: np.ndarray) -> list[np.ndarray]:
-        """Numeric L_k(v) for every k (used only for diagnostics, not for certificates)."""
-        out = []
-        for N, Cf, c0 in zip(self.sizes, self.coeffs, self.consts, strict=True):
-            out.append((Cf @ v + c0).reshape(N, N))
         return out

@@ -20,7 +20,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import DesignError
 from ..fuzzy.model import TSModel
 from ._affine import AffineLMIs, sym_basis
 from .certificate import certify
@@ -376,10 +375,7 @@ def cross_check(model: TSModel, options: DesignOptions, solver: str,
                 first: DesignResult) -> dict:
     """Solve again with a second solver and compare verdicts and margins."""
     second = design(model, replace(options, solver=solver))
-    if first.certified and second.certified:
-        agree = True
-    else:
-        agree = first.verdict == second.verdict
+    agree = first.verdict == second.verdict
     return {
         "solver": solver.lower(),
         "verdict": second.verdict,
@@ -390,10 +386,3 @@ def cross_check(model: TSModel, options: DesignOptions, solver: str,
         if np.isfinite(second.margin) and np.isfinite(first.margin)
         else None,
     }
-
-
-def require_certified(result: DesignResult) -> DesignResult:
-    """Raise :class:`DesignError` unless the design is certified."""
-    if not result.certified:
-        raise DesignError(f"design is {result.verdict}: " + "; ".join(result.diagnosis))
-    return result

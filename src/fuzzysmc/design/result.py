@@ -90,8 +90,9 @@ class DesignOptions:
                 raise ConfigError("expected a number > 0", key=f"design.{name}")
         if self.alpha < 0:
             raise ConfigError("expected a number >= 0", key="design.alpha")
-        if int(self.grid_resolution) < 1 or int(self.bisection_steps) < 1:
-            raise ConfigError("expected an integer >= 1", key="design.grid_resolution")
+        for name in ("grid_resolution", "bisection_steps"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigError("expected an integer >= 1", key=f"design.{name}")
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ Each membership function is a frozen dataclass with ``value(z)`` and
 ``derivative(z)`` (vectorised over ``z``) and a numeric encoding
 ``encode() -> (kind, params, negate)`` that the compiled engine evaluates.
 The NumPy formulas here and the compiled scalar ones in
-:mod:`fuzzysmc.sim._kernels` are written independently and tested against each
+:mod:`fuzzysmc.fuzzy._compiled` are written independently and tested against each
 other.
 
 The paper's grade (Section 4)

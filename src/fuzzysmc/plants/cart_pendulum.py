@@ -86,7 +86,6 @@ class CartPendulum(Plant):
     m = 1
     state_names = ("x1", "x2", "x3", "x4")
     state_units = ("rad", "rad/s", "m", "m/s")
-    state_labels = ("pendulum angle", "angular rate", "cart position", "cart velocity")
     input_names = ("u",)
     input_units = ("N",)
     Params = CartPendulumParams

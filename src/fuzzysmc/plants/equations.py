@@ -21,14 +21,12 @@ from __future__ import annotations
 import ast
 import dataclasses
 import hashlib
-import importlib.util
-import os
 import sys
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
+from .._io import cache_dir, load_generated_module
 from ..errors import ConfigError
 from .base import Plant
 
@@ -99,13 +97,6 @@ def _check_division(expr, key: str) -> None:
         if pw.exp.is_negative and sp.simplify(pw.base) == 0:
             raise ConfigError(f"division by an expression that is identically zero: {pw.base}",
                               key=key)
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
-    path = Path(root) / "plants"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
 
 
 class EquationPlant(Plant):
@@ -263,18 +254,10 @@ class EquationPlant(Plant):
         for i, expr in enumerate(reduced):
             lines.append(f"    out[{i}] = {sp.pycode(expr)}")
         body = "\n".join(lines) + "\n"
-        path = _cache_dir() / f"{name}.py"
-        if not path.exists() or path.read_text() != body:
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(body)
-            os.replace(tmp, path)
-        folder = str(path.parent)
-        if folder not in sys.path:
-            sys.path.insert(0, folder)  # generated kernels import this module by name
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
+        folder = cache_dir("plants")
+        if str(folder) not in sys.path:
+            sys.path.insert(0, str(folder))  # generated kernels import this module by name
+        module = load_generated_module(folder, name, body)
         return module.rhs
 
 

@@ -16,16 +16,15 @@ m > 2 use the generic kernel.
 
 from __future__ import annotations
 
+import functools
 import hashlib
-import importlib.util
 import inspect
-import os
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 
+from .._io import cache_dir, load_generated_module
 from . import _kernels
 
 __all__ = ["specialised_kernel", "can_specialise"]
@@ -36,13 +35,6 @@ _LOADED: dict[str, object] = {}
 def can_specialise(n: int, m: int, r: int, p: int) -> bool:
     """Whether the unrolled kernel is used for these dimensions."""
     return m <= 2 and n * n * r <= 600 and r * p <= 64
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
-    path = Path(root) / "kernels"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
 
 
 class _Emitter:
@@ -57,30 +49,54 @@ def _sum(terms: list[str]) -> str:
     return " + ".join(terms) if terms else "0.0"
 
 
-def _solve_lines(e: _Emitter, m: int, Mname: str, rhs: list[str], out: list[str], fail: str):
-    """out = M^-1 rhs for m = 1, 2 (closed form); M entries named f'{Mname}{a}{b}'."""
+def _factor_lines(e: _Emitter, m: int, Mname: str) -> None:
+    """Factor the m x m matrix named ``Mname`` once (m = 1, 2); a singular one sets st_ = 3.
+
+    2 x 2: LU with partial pivoting, the same operations as _kernels._lu_factor; the factors
+    are kept in locals ``{Mname}a00_``, ``{Mname}a01_``, ``{Mname}l_``, ``{Mname}u11_`` and the
+    row swap in ``{Mname}sw_``, so every right-hand side reuses them.
+    """
     if m == 1:
         e(f"if not abs({Mname}00) > 0.0:")
-        e(fail, 2)
+        e("st_ = 3", 2)
+        return
+    f = Mname
+    e(f"sc_ = max(abs({f}00), abs({f}01), abs({f}10), abs({f}11))")
+    e(f"{f}sw_ = abs({f}10) > abs({f}00)")
+    e(f"if {f}sw_:")
+    e(f"{f}a00_, {f}a01_, a10_, a11_ = {f}10, {f}11, {f}00, {f}01", 2)
+    e("else:")
+    e(f"{f}a00_, {f}a01_, a10_, a11_ = {f}00, {f}01, {f}10, {f}11", 2)
+    e(f"if not abs({f}a00_) > 1e-14 * sc_ or sc_ == 0.0:")
+    e("st_ = 3", 2)
+    e(f"{f}l_ = a10_ / {f}a00_")
+    e(f"{f}u11_ = a11_ - {f}l_ * {f}a01_")
+    e(f"if not abs({f}u11_) > 1e-14 * sc_:")
+    e("st_ = 3", 2)
+
+
+def _solve_lines(e: _Emitter, m: int, Mname: str, rhs: list[str], out: list[str]) -> None:
+    """out = M^-1 rhs with the factors of :func:`_factor_lines` (as _kernels._lu_solve)."""
+    if m == 1:
         e(f"{out[0]} = ({rhs[0]}) / {Mname}00")
         return
-    # 2 x 2: LU with partial pivoting, the same operations as _kernels._lu_factor/_lu_solve
-    e(f"sc_ = max(abs({Mname}00), abs({Mname}01), abs({Mname}10), abs({Mname}11))")
-    e(f"if abs({Mname}10) > abs({Mname}00):")
-    e(f"a00_, a01_, a10_, a11_ = {Mname}10, {Mname}11, {Mname}00, {Mname}01", 2)
+    f = Mname
+    e(f"if {f}sw_:")
     e(f"r0_, r1_ = {rhs[1]}, {rhs[0]}", 2)
     e("else:")
-    e(f"a00_, a01_, a10_, a11_ = {Mname}00, {Mname}01, {Mname}10, {Mname}11", 2)
     e(f"r0_, r1_ = {rhs[0]}, {rhs[1]}", 2)
-    e("if not abs(a00_) > 1e-14 * sc_ or sc_ == 0.0:")
-    e(fail, 2)
-    e("l_ = a10_ / a00_")
-    e("u11_ = a11_ - l_ * a01_")
-    e("if not abs(u11_) > 1e-14 * sc_:")
-    e(fail, 2)
-    e("r1_ = r1_ - l_ * r0_")
-    e(f"{out[1]} = r1_ / u11_")
-    e(f"{out[0]} = (r0_ - a01_ * {out[1]}) / a00_")
+    e(f"r1_ = r1_ - {f}l_ * r0_")
+    e(f"{out[1]} = r1_ / {f}u11_")
+    e(f"{out[0]} = (r0_ - {f}a01_ * {out[1]}) / {f}a00_")
+
+
+def _saturate_lines(e: _Emitter, a: int, value: str) -> None:
+    """u[a] = value clipped to [-umax, umax]; sets ``sat`` when clipped."""
+    e(f"ua = {value}")
+    e("if ua > umax or ua < -umax:")
+    e("sat = True", 2)
+    e("ua = min(max(ua, -umax), umax)", 2)
+    e(f"u[{a}] = ua")
 
 
 def _sigmoid_lines(e: _Emitter, name: str, a: str, c: str, z: str) -> None:
@@ -154,11 +170,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
         e("sat = False")
         for a in range(m):
             terms = [f"h{i} * K[{i}, {a}, {b}] * x[{b}]" for i in range(r) for b in range(n)]
-            e(f"ua = -({_sum(terms)})")
-            e("if ua > umax or ua < -umax:")
-            e("sat = True", 2)
-            e("ua = min(max(ua, -umax), umax)", 2)
-            e(f"u[{a}] = ua")
+            _saturate_lines(e, a, f"-({_sum(terms)})")
             e(f"S[{a}] = 0.0")
         e("rhod[0] = 0.0")
         e("rhod[1] = 0.0")
@@ -176,10 +188,11 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     for a in range(m):
         for b in range(m):
             e(f"M{a}{b} = {_sum([f'Bh{k}_{a} * GB{k}_{b}' for k in range(n)])}")
-    # C = M^-1 Y, Y = B^T W, column by column
+    # C = M^-1 Y, Y = B^T W, column by column (M factored once)
+    _factor_lines(e, m, "M")
     for b in range(n):
         rhs = [_sum([f"Bh{k}_{a} * W[{k}, {b}]" for k in range(n)]) for a in range(m)]
-        _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)], "st_ = 3")
+        _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)])
     e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
     for a in range(n):
         e(f"Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])}")
@@ -212,7 +225,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             e(f"Wx{a} = {_sum([f'W[{a}, {b}] * x[{b}]' for b in range(n)])}")
         rhs = [_sum([f"dB{k}_{a} * Wx{k}" for k in range(n)]) + " - ("
                + _sum([f"dM{a}{b} * S{b}" for b in range(m)]) + ")" for a in range(m)]
-        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)], "st_ = 3")
+        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)])
         for a in range(m):
             e(f"v{a} += q{a}")
     elif cdot == "robust":
@@ -225,21 +238,17 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
             for b in range(n):
                 rhs = [_sum([f"B[{i}, {k}, {a}] * W[{k}, {b}]" for k in range(n)]) + " - ("
                        + _sum([f"D{a}{c} * C{c}_{b}" for c in range(m)]) + ")" for a in range(m)]
-                _solve_lines(e, m, "M", rhs, [f"t{a}" for a in range(m)], "st_ = 3")
+                _solve_lines(e, m, "M", rhs, [f"t{a}" for a in range(m)])
                 for a in range(m):
                     e(f"nn2 += t{a} * t{a}")
         e(f"phi += np.sqrt(nn2) * np.sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn")
     for a in range(m):
         e(f"v{a} += phi * _switch(S{a}, ci[2], cf[3])")
-    _solve_lines(e, m, "CB", [f"v{a}" for a in range(m)], [f"z{a}" for a in range(m)],
-                 "st_ = 3")
+    _factor_lines(e, m, "CB")
+    _solve_lines(e, m, "CB", [f"v{a}" for a in range(m)], [f"z{a}" for a in range(m)])
     e("sat = False")
     for a in range(m):
-        e(f"ua = -z{a}")
-        e("if ua > umax or ua < -umax:")
-        e("sat = True", 2)
-        e("ua = min(max(ua, -umax), umax)", 2)
-        e(f"u[{a}] = ua")
+        _saturate_lines(e, a, f"-z{a}")
     e("if Sn > cf[4]:")
     e("rhod[0] = cf[0] * Sn * cbn", 2)
     e("rhod[1] = cf[1] * Sn * cbn * xn", 2)
@@ -293,15 +302,22 @@ from fuzzysmc.sim._kernels import _disturbance, _switch  # _disturbance may be r
 '''
 
 
+@functools.lru_cache(maxsize=1)
+def _source_digest() -> str:
+    """Hash of this generator and of the kernel template (part of every module name)."""
+    text = inspect.getsource(sys.modules[__name__]) + inspect.getsource(_kernels)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: np.ndarray,
                        kind: str, cdot: str, plant_rhs, *, unroll: bool = True,
                        ukind: np.ndarray | None = None, dist_struct=None):
-    """The ``run_kernel`` of a generated module specialised to this structure (cached).
+    """The ``run_kernel`` of a module generated for this structure and plant (cached on disk).
 
-    The plant's compiled rhs is imported by the generated module as a global (not passed as a
-    first-class function argument, whose type would change the cache key in every process);
-    the kernel's first argument is then ignored (pass 0). With ``unroll=False`` the module
-    uses the generic, looping controller of :mod:`fuzzysmc.sim._kernels` (large structures).
+    The plant's compiled rhs is imported by the generated module as the global ``_plant_rhs``
+    (a first-class function argument would change numba's cache key in every process). With
+    ``unroll=False`` the module uses the generic, looping law and disturbance of
+    :mod:`fuzzysmc.sim._kernels` (large structures).
     """
     py = getattr(plant_rhs, "py_func", plant_rhs)
     plant_mod, plant_name = py.__module__, py.__name__
@@ -311,11 +327,10 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
                         plant_mod, plant_name, dist_struct))
     else:
         key_src = repr(("generic", plant_mod, plant_name))
-    this = inspect.getsource(sys.modules[__name__])
-    template = inspect.getsource(_kernels.run_kernel.py_func)
-    digest = hashlib.sha256((key_src + this + template).encode()).hexdigest()[:16]
-    if digest in _LOADED:
-        return _LOADED[digest]
+    name = "fuzzysmc_kernel_" + hashlib.sha256(
+        (key_src + _source_digest()).encode()).hexdigest()[:16]
+    if name in _LOADED:
+        return _LOADED[name]
     if unroll:
         ctrl = ('@numba.njit(cache=True, inline="always", error_model="numpy")\n'
                 + _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind))
@@ -324,23 +339,10 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
                      + _disturbance_source(m, *dist_struct))
     else:
         ctrl = "from fuzzysmc.sim._kernels import _controller  # generic, looping\n"
-    kernel_src = textwrap.dedent(template).replace(
-        "def run_kernel(rhs, ", "def run_kernel(rhs_unused, ").replace(
-        "rhs(ts, xs, u, d, plant_p, kbuf)", "_plant_rhs(ts, xs, u, d, plant_p, kbuf)")
-    if "_plant_rhs(" not in kernel_src:  # pragma: no cover - template changed
-        raise RuntimeError("kernel template no longer has the plant call")
     body = (_HEADER.format(key=key_src)
             + f"from {plant_mod} import {plant_name} as _plant_rhs\n\n\n"
-            + ctrl + "\n\n" + kernel_src)
-    path = _cache_dir() / f"kernel_{digest}.py"
-    if not path.exists() or path.read_text() != body:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(body)
-        os.replace(tmp, path)
-    name = f"fuzzysmc_kernel_{digest}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    _LOADED[digest] = module.run_kernel
+            + ctrl + "\n\n" + '@numba.njit(cache=True, nogil=True, error_model="numpy")\n'
+            + textwrap.dedent(inspect.getsource(_kernels.run_kernel)))
+    module = load_generated_module(cache_dir("kernels"), name, body)
+    _LOADED[name] = module.run_kernel
     return module.run_kernel

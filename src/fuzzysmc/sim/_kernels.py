@@ -1,8 +1,11 @@
-"""Compiled closed-loop kernel: plant + controller + adaptive states, fixed-step RK4/Euler.
+"""Compiled helpers and the closed-loop kernel template: plant + controller + adaptive states,
+fixed-step RK4/Euler.
 
-Everything the inner loop touches is allocated once before the loop; the loop itself
-allocates nothing. The plant enters as a numba-compiled ``rhs(t, x, u, d, p, out)``
-(first-class function argument; the kernel is specialised and cached per plant).
+``run_kernel`` here is a template, never compiled in this module: :mod:`fuzzysmc.sim._codegen`
+copies its source into a generated module that binds ``_plant_rhs`` to the plant's compiled
+``rhs(t, x, u, d, p, out)`` (imported by name, so numba's cache hits across processes) and
+``_controller`` to the generic law below or to an unrolled one. Everything the inner loop
+touches is allocated once before the loop; the loop itself allocates nothing.
 
 Controller kinds (``ci[0]``): 0 adaptive fuzzy SMC, law (21) with adaptive laws (22);
 1 PDC / linear state feedback u = -sum_i h_i K_i x.
@@ -336,8 +339,10 @@ def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover 
     return st, sat
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg, cf, ci,
+_plant_rhs = None  # bound to the plant's compiled rhs in each generated module
+
+
+def run_kernel(plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg, cf, ci,
                dsin, dstep, noise, nhold, nch, need_h, x0, rho0, dt, nsteps, method,
                hold_steps, rec_every, div_bound, band, settle_level,
                t_out, x_out, u_out, S_out, rho_out, h_out, metrics):  # pragma: no cover
@@ -475,11 +480,6 @@ def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, u
                 if hold_steps <= 1:
                     status, sat = _controller(xs, rs, md, cf, ci, ws, hs, dhs, u, rhod, S)
                     if status != 0:
-                        # a stage state that is no longer finite is a divergence of the
-                        # discretised loop (e.g. a stiff gain for this step), not a law failure
-                        for a in range(n):
-                            if not math.isfinite(xs[a]):
-                                status = 1
                         t_event = ts
                         steps_done = k
                         continue
@@ -491,12 +491,17 @@ def run_kernel(rhs, plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, u
                         steps_done = k
                         continue
             _disturbance(ts, hs, dsin, dstep, noise, nhold, nch, d)
-            rhs(ts, xs, u, d, plant_p, kbuf)
+            _plant_rhs(ts, xs, u, d, plant_p, kbuf)
             for a in range(n):
                 kx[s, a] = kbuf[a]
             kr[s, 0] = rhod[0]
             kr[s, 1] = rhod[1]
         if status != 0:
+            # a stage state that is no longer finite is a divergence of the discretised loop
+            # (e.g. a stiff gain for this step), not a failure of the law or of the grades
+            for a in range(n):
+                if not math.isfinite(xs[a]):
+                    status = 1
             break
         # combine
         if stages == 4:

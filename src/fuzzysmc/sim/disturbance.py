@@ -155,7 +155,7 @@ def disturbance_from_config(table: dict | None, *, m: int, r: int) -> Disturbanc
         std, hold, seed, _channel(noise.get("channel", 1), m, f"{key}.noise.channel"), preset,
     )
     scale = eval_number(table.get("scale", 1.0), key=f"{key}.scale")
-    return dist.scaled(scale, preset if scale == 1.0 else None) if scale != 1.0 else dist
+    return dist if scale == 1.0 else dist.scaled(scale)
 
 
 def _only(table, allowed, key):

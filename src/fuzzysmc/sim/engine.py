@@ -7,7 +7,7 @@ Campaigns call :func:`prepare` once and :func:`run` many times with other parame
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -89,8 +89,7 @@ def feedback_controller(model: TSModel, K: np.ndarray, options: ControllerOption
 class Loop:
     """Arrays of one closed loop, ready for :func:`run` (see ``run_kernel`` for their meaning)."""
 
-    rhs: object  # the plant's compiled rhs (generic kernel) or 0 (specialised kernel imports it)
-    kernel: object
+    kernel: object  # a generated module's run_kernel (the plant's rhs is bound inside it)
     plant_p: np.ndarray
     arrays: tuple
     cf: np.ndarray
@@ -179,9 +178,8 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     kernel = specialised_kernel(model.n, model.m, model.r, model.p, grades.uidx, grades.uneg,
                                 kind, opt.cdot, plant.compiled_rhs, unroll=unroll,
                                 ukind=grades.ukind, dist_struct=dist_struct)
-    rhs_arg = 0
     return Loop(
-        rhs=rhs_arg, kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
+        kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
         arrays=arrays, cf=cf, ci=ci,
         dist=(np.ascontiguousarray(dist.sinusoids, dtype=float),
               np.ascontiguousarray(dist.steps, dtype=float), noise, float(dist.noise_hold),
@@ -224,7 +222,7 @@ def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None 
     acc = np.zeros(8)
     settle = loop.settle_fraction * float(np.linalg.norm(x0v))
     status, count, t_event, steps = loop.kernel(
-        loop.rhs, p, *loop.arrays, loop.cf, loop.ci, dsin, dstep, noise, nhold, nch, need_h,
+        p, *loop.arrays, loop.cf, loop.ci, dsin, dstep, noise, nhold, nch, need_h,
         x0v, loop.rho0, loop.dt, loop.n_steps, loop.method, loop.hold_steps, loop.record_every,
         loop.divergence_bound, loop.band, settle, t_out, x_out, u_out, S_out, rho_out, h_out, acc)
     return _result(loop, int(status), int(count), float(t_event), int(steps), t_out, x_out, u_out,
@@ -262,10 +260,3 @@ def simulate(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpt
              disturbance: Disturbance | None = None, *, x0=None) -> SimulationResult:
     """Simulate the closed loop with the compiled engine (see :func:`prepare`, :func:`run`)."""
     return run(prepare(plant, controller, sim, disturbance, x0=x0))
-
-
-def with_options(spec: ControllerSpec, **changes) -> ControllerSpec:
-    """A copy of ``spec`` with some controller options replaced."""
-    return replace(spec, options=replace(spec.options, **changes))
-
-
