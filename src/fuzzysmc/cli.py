@@ -52,6 +52,16 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", metavar="DIR", required=True)
     c.add_argument("--json", action="store_true")
 
+    k = sub.add_parser("campaign", help="Monte-Carlo robustness campaign (local cores or Dask)")
+    k.add_argument("config")
+    k.add_argument("--out", metavar="DIR", required=True)
+    k.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    k.add_argument("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers")
+    k.add_argument("--threads", metavar="N", type=int,
+                   help="threads of the default local executor (default: every core)")
+    k.add_argument("--resume", action="store_true", help="continue the campaign in DIR")
+    k.add_argument("--json", action="store_true", help="print the summary as JSON")
+
     r = sub.add_parser("reproduce", help="the paper's example end to end: figures and report")
     r.add_argument("config", nargs="?", default=None)
     r.add_argument("--config", dest="config_opt", metavar="CONFIG")
@@ -90,10 +100,16 @@ def _cmd_model(args) -> int:
     cfg = load_config(args.config)
     model = cfg.model
     if args.json:
-        print(json.dumps(model.to_dict()))
+        out = model.to_dict()
+        if cfg.sector is not None:
+            out["sector"] = cfg.sector.to_dict()
+        print(json.dumps(out))
+        return 0
+    if cfg.sector is not None:
+        _print_sector(cfg.sector)
         return 0
     print(f"T-S model of {args.config}: n = {model.n}, m = {model.m}, r = {model.r}, "
-          f"premises {', '.join(model.state_names[k] for k in model.premises)}")
+          f"premises {', '.join(model.premise_names())}")
     with np.printoptions(precision=4, suppress=True, linewidth=100):
         for i in range(model.r):
             print(f"\nrule {i + 1} ({model.rule_names[i]})")
@@ -105,6 +121,28 @@ def _cmd_model(args) -> int:
         diff = _reference_diff(model, cfg.reference)
         print(f"\nlargest difference from [reference] ({cfg.reference['source']}): {diff:.3g}")
     return 0
+
+
+def _print_sector(sm) -> None:
+    """Region, premise variables with their bounds, fixed ones, and the exactness check."""
+    region = ", ".join(f"{k} in [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in sm.region.items())
+    print(f"sector-nonlinearity model: {sm.candidates} non-constant SDC entries, "
+          f"{len(sm.premises)} premise variable(s), {sm.model.r} rules; region {region}")
+    for label, group in (("premise", sm.premises), ("fixed", sm.fixed)):
+        for prem in group:
+            entries = ", ".join(f"{M}[{i},{j}]" for M, i, j, _, _ in prem.entries)
+            rng = f"in [{prem.lo:.6g}, {prem.hi:.6g}]"
+            if prem.value is not None:
+                rng += f", fixed at {prem.value:.6g}"
+            approx = f"; approximate: {', '.join(prem.approximate)}" if prem.approximate else ""
+            print(f"  {label} {prem.name} {rng}, influence {prem.influence:.3g}, drives {entries}"
+                  f"{approx}\n      g = {prem.expr}")
+    c = sm.check
+    verdict = "EXACT" if c.exact else "NOT exact"
+    print(f"check on {c.samples} random points of the region: {verdict} (tolerance {c.tol:g}); "
+          f"max |f - model| {c.max_rhs_error:.3g} (relative {c.max_rel_rhs_error:.3g}), "
+          f"max matrix error {c.max_matrix_error:.3g}, premises outside their bounds at "
+          f"{100 * c.outside_fraction:.3g} % of the points")
 
 
 def _reference_diff(model, ref) -> float:
@@ -204,7 +242,16 @@ def _cmd_compare(args) -> int:
     return compare(args.config, out=args.out, print_json=args.json)
 
 
+def _cmd_campaign(args) -> int:
+    from .campaign.runner import campaign_command
+
+    return campaign_command(args.config, out=args.out, scheduler=args.scheduler,
+                            workers=args.workers, threads=args.threads, resume=args.resume,
+                            print_json=args.json)
+
+
 _COMMANDS = {
+    "campaign": _cmd_campaign,
     "model": _cmd_model,
     "design": _cmd_design,
     "simulate": _cmd_simulate,

@@ -5,7 +5,8 @@ Sections (all keys are checked; an unknown key is an error):
 ``[plant]``        ``type`` (built-in name) and ``[plant.params]``;
 ``[model]``        ``source`` = "sdc" | "jacobian" | "matrices", ``premises`` (state names such as
                    "x1"), ``[[model.rules]]`` with ``name``, ``point`` (sdc/jacobian) or ``A``, ``B``
-                   (matrices), and ``memberships`` (one per premise);
+                   (matrices), and ``memberships`` (one per premise); or ``source = "sector"``
+                   with ``region`` and the reduction options (exact sector-nonlinearity model);
 ``[reference]``    optional printed matrices to compare against (``A``, ``B`` lists per rule);
 ``[design]``       :class:`fuzzysmc.design.DesignOptions` fields;
 ``[controller]``   :class:`fuzzysmc.control.ControllerOptions` fields;
@@ -32,6 +33,7 @@ from .errors import ConfigError, DimensionError, ModelError
 from .fuzzy.membership import CONSTRUCTORS, Complement, MembershipFunction
 from .fuzzy.model import TSModel
 from .modeling.linearize import linearize, sdc_model
+from .modeling.sector import SectorModel, sector_model
 from .plants import REGISTRY, Plant
 from .sim.disturbance import Disturbance, disturbance_from_config
 from .sim.options import SimulationOptions
@@ -40,7 +42,8 @@ __all__ = ["Config", "load_config", "config_from_dict", "build_model"]
 
 SECTIONS = ("plant", "model", "reference", "design", "controller", "simulation", "compare",
             "campaign")
-MODEL_SOURCES = ("sdc", "jacobian", "matrices")
+MODEL_SOURCES = ("sdc", "jacobian", "matrices", "sector")
+SECTOR_KEYS = ("source", "region", "max_premises", "fix_below", "merge_tol", "samples", "seed")
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +64,8 @@ class Config:
     disturbance : Disturbance
     raw : dict
         The parsed TOML.
+    sector : SectorModel or None
+        With ``[model] source = "sector"``: the region, premises and exactness check.
     """
 
     path: str
@@ -73,6 +78,7 @@ class Config:
     disturbance: Disturbance
     raw: dict = field(default_factory=dict)
     sections: tuple[str, ...] = ()
+    sector: SectorModel | None = None
 
 
 def load_config(path: str | Path) -> Config:
@@ -101,7 +107,12 @@ def config_from_dict(raw: dict, *, path: str = "<dict>") -> Config:
     if "model" not in raw:
         raise ConfigError("missing section [model]", key="model")
     plant = _plant(raw.get("plant"))
-    model = build_model(raw["model"], plant)
+    sector = None
+    if isinstance(raw["model"], dict) and raw["model"].get("source") == "sector":
+        sector = build_sector_model(raw["model"], plant)
+        model = sector.model
+    else:
+        model = build_model(raw["model"], plant)
     reference = _reference(raw.get("reference"), model)
     design = _options(DesignOptions, raw.get("design", {}), "design")
     controller = _options(ControllerOptions, raw.get("controller", {}), "controller",
@@ -119,7 +130,7 @@ def config_from_dict(raw: dict, *, path: str = "<dict>") -> Config:
     return Config(
         path=path, plant=plant, model=model, reference=reference, design=design,
         controller=controller, simulation=simulation, disturbance=disturbance, raw=raw,
-        sections=tuple(raw),
+        sections=tuple(raw), sector=sector,
     )
 
 
@@ -246,6 +257,41 @@ def _membership(spec: Any, key: str, rule_grades: dict[str, list], j: int) -> Me
         return ctor(*params)
     except ValueError as exc:
         raise ConfigError(str(exc), key=f"{key}.params") from None
+
+
+def build_sector_model(table: dict, plant: Plant | None) -> SectorModel:
+    """Exact sector-nonlinearity model of a ``[model] source = "sector"`` table.
+
+    Keys: ``region`` (table state -> [lo, hi]), optional ``max_premises``, ``fix_below``,
+    ``merge_tol``, ``samples``, ``seed`` (see :func:`fuzzysmc.modeling.sector.sector_model`).
+    """
+    _check_keys(table, SECTOR_KEYS, "model")
+    if plant is None:
+        raise ConfigError("source 'sector' needs a [plant] section", key="model.source")
+    region_raw = _expect_table(table.get("region"), "model.region")
+    region = {}
+    for name, bounds in region_raw.items():
+        key = f"model.region.{name}"
+        vec = as_vector(bounds, key=key, length=2)
+        if not vec[0] < vec[1]:
+            raise ConfigError(f"expected [lo, hi] with lo < hi, got {vec.tolist()}", key=key)
+        region[name] = (float(vec[0]), float(vec[1]))
+    kwargs: dict[str, Any] = {}
+    for k, kind in (("max_premises", int), ("samples", int), ("seed", int),
+                    ("fix_below", float), ("merge_tol", float)):
+        if k in table:
+            v = table[k]
+            ok = isinstance(v, int) if kind is int else isinstance(v, int | float)
+            if isinstance(v, bool) or not ok or v < 0:
+                raise ConfigError(f"expected a non-negative {kind.__name__}, got {v!r}",
+                                  key=f"model.{k}")
+            kwargs[k] = kind(v)
+    if kwargs.get("samples", 16) < 16:
+        raise ConfigError("expected at least 16 samples", key="model.samples")
+    try:
+        return sector_model(plant, region, **kwargs)
+    except ModelError as exc:
+        raise ConfigError(str(exc), key="model") from None
 
 
 def build_model(table: dict, plant: Plant | None) -> TSModel:

@@ -37,7 +37,8 @@ from ..sim import feedback_controller, simulate, smc_controller
 from . import plots
 from .report import Document
 
-__all__ = ["CompareOptions", "compare", "run_comparison", "CONTROLLERS"]
+__all__ = ["CompareOptions", "compare", "run_comparison", "build_controllers", "outcome",
+           "options_from_config", "CONTROLLERS", "LABELS"]
 
 CONTROLLERS = ("adaptive_smc", "identical_b_smc", "fixed_gain_smc", "pdc", "lqr")
 LABELS = {
@@ -131,7 +132,8 @@ def options_from_config(cfg: Config) -> CompareOptions:
     return CompareOptions(**kw)
 
 
-def _status(res, umax: float) -> str:
+def outcome(res, umax: float) -> str:
+    """Run status of the module docstring: converged, not converged, diverged, ..."""
     if res.status != "completed":
         return "diverged" if res.status == "diverged" else res.status
     if np.isfinite(umax) and res.metrics["saturated_fraction"] > 0:
@@ -187,7 +189,7 @@ def _fixed_gain(cfg: Config, opts: CompareOptions, corr) -> dict:
     def converges(k: float) -> bool:
         spec = smc_controller(cfg.model, corr, replace(base, rho0=(k, 0.0)))
         res = simulate(cfg.plant, spec, cfg.simulation, cfg.disturbance)
-        return _status(res, opts.umax) == "converged" and res.metrics["reaching_time"] is not None
+        return outcome(res, opts.umax) == "converged" and res.metrics["reaching_time"] is not None
 
     if converges(0.0):
         return {"gain": 0.0, "bracket": [0.0, 0.0], "found": True, "epsilon": opts.fixed_epsilon}
@@ -205,11 +207,18 @@ def _fixed_gain(cfg: Config, opts: CompareOptions, corr) -> dict:
     return {"gain": hi, "bracket": [lo, hi], "found": True, "epsilon": opts.fixed_epsilon}
 
 
-def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -> dict:
-    """Design every controller, run every scenario, write the table, JSON and figures."""
-    opts = opts or options_from_config(cfg)
-    if cfg.simulation.x0 is None:
-        raise ConfigError("compare needs an initial state", file=cfg.path, key="simulation.x0")
+def build_controllers(cfg: Config, opts: CompareOptions) -> tuple[dict, dict, dict | None]:
+    """Design every controller of ``opts.controllers`` from the config's model.
+
+    Returns
+    -------
+    specs : dict
+        name -> ControllerSpec, or the DesignResult when that design is not certified.
+    designs : dict
+        The designs (corrected, identical-B model and design, PDC, LQR gain).
+    fixed : dict or None
+        The fixed-gain bisection (gain, bracket, found, epsilon).
+    """
     model = cfg.model
     designs: dict = {"corrected": design_corrected(model, cfg.design)}
     mb = identical_b_model(model)
@@ -236,6 +245,17 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
             specs["fixed_gain_smc"] = designs["corrected"]
         else:
             del specs["fixed_gain_smc"]  # no gain below gain_max: reported in fixed_gain
+    return specs, designs, fixed
+
+
+def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -> dict:
+    """Design every controller, run every scenario, write the table, JSON and figures."""
+    opts = opts or options_from_config(cfg)
+    if cfg.simulation.x0 is None:
+        raise ConfigError("compare needs an initial state", file=cfg.path, key="simulation.x0")
+    model = cfg.model
+    specs, designs, fixed = build_controllers(cfg, opts)
+    mb, K = designs["identical_b_model"], designs["lqr_K"]
     rows, figures = [], {}
     out.mkdir(parents=True, exist_ok=True)
     scenarios = _scenarios(cfg, opts)  # built once: perturbed plants are not free (sympy)
@@ -251,7 +271,7 @@ def run_comparison(cfg: Config, out: Path, opts: CompareOptions | None = None) -
             else:
                 res = simulate(sc["plant"], spec, cfg.simulation, sc["disturbance"])
                 results[name] = res
-                row.update({"status": _status(res, opts.umax), "sim_status": res.status,
+                row.update({"status": outcome(res, opts.umax), "sim_status": res.status,
                             "message": res.message, "metrics": res.metrics})
             rows.append(row)
         if results:

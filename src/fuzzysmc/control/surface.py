@@ -20,6 +20,8 @@ def premise_rate_matrix(model: TSModel) -> np.ndarray | None:
     -------
     Z : ndarray, shape (p, n), or None
     """
+    if model.premise_map is not None:  # z = g(x): z' depends on x' (and so on u)
+        return None
     rows = []
     for k in model.premises:
         a = model.A[:, k, :]
@@ -35,7 +37,7 @@ def require_premise_rates(model: TSModel, cdot: str) -> np.ndarray:
     if cdot == "none":
         return np.zeros((model.p, model.n)) if Z is None else Z
     if Z is None:
-        names = ", ".join(model.state_names[k] for k in model.premises)
+        names = ", ".join(model.premise_names())
         raise ConfigError(
             f"cdot = {cdot!r} needs the premise derivatives ({names})' as a linear function of x "
             "(the same row in every A_i and a zero row in every B_i); use cdot = 'none'",

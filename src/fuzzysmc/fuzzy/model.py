@@ -4,12 +4,14 @@ Shapes are documented once here and used everywhere:
 
 * ``A``: ``(r, n, n)`` stacked local state matrices A_i,
 * ``B``: ``(r, n, m)`` stacked local input matrices B_i (they may differ, the point of the paper),
-* ``premises``: ``(p,)`` state indices, the premise variables are ``z = x[premises]``,
+* ``premises``: ``(p,)`` state indices, the premise variables are ``z = x[premises]``, or, with a
+  :class:`PremiseMap` (sector-nonlinearity models), ``z = g(x)`` and ``premises = (0, ..., p-1)``,
 * ``grades[i][j]``: membership function of premise ``j`` in rule ``i`` (product t-norm).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +19,7 @@ import numpy as np
 from ..errors import DimensionError, ModelError
 from .membership import MembershipFunction
 
-__all__ = ["TSModel", "EncodedGrades"]
+__all__ = ["TSModel", "EncodedGrades", "PremiseMap"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,31 @@ class EncodedGrades:
 
 
 @dataclass(frozen=True, eq=False)
+class PremiseMap:
+    """Premise variables that are functions of the state, z_j = g_j(x) (sector models).
+
+    Attributes
+    ----------
+    names : tuple of str, length p
+        Readable form of each g_j (e.g. ``"cos(x1)/(1.2 - 0.05*cos(x1)**2)"``).
+    code : tuple of str, length p
+        Each g_j as a scalar Python expression in ``x[0] ... x[n-1]`` using ``math`` functions,
+        pasted into the generated compiled kernels.
+    evaluate : callable
+        Vectorised g: ndarray (N, n) -> ndarray (N, p).
+    """
+
+    names: tuple[str, ...]
+    code: tuple[str, ...]
+    evaluate: Callable[[np.ndarray], np.ndarray]
+
+    @property
+    def p(self) -> int:
+        """Number of premise variables."""
+        return len(self.code)
+
+
+@dataclass(frozen=True, eq=False)
 class TSModel:
     """A Takagi-Sugeno fuzzy model with rule-dependent input matrices.
 
@@ -55,6 +82,8 @@ class TSModel:
     grades : sequence of r sequences of p :class:`MembershipFunction`
     rule_names : sequence of str, optional
     state_names : sequence of str, optional
+    premise_map : PremiseMap, optional
+        Premise variables z = g(x) instead of states; ``premises`` must then be ``0..p-1``.
     """
 
     A: np.ndarray
@@ -63,6 +92,7 @@ class TSModel:
     grades: tuple[tuple[MembershipFunction, ...], ...]
     rule_names: tuple[str, ...] = field(default=())
     state_names: tuple[str, ...] = field(default=())
+    premise_map: PremiseMap | None = None
 
     def __post_init__(self):
         A = np.array(self.A, dtype=float)
@@ -77,7 +107,9 @@ class TSModel:
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise DimensionError("A, B: entries must be finite")
         premises = tuple(int(k) for k in self.premises)
-        for k in premises:
+        if self.premise_map is not None and premises != tuple(range(self.premise_map.p)):
+            raise DimensionError(f"premises: with a premise map expected 0..{self.premise_map.p - 1}")
+        for k in premises if self.premise_map is None else ():
             if not 0 <= k < n:
                 raise DimensionError(f"premises: state index {k} out of range 0..{n - 1}")
         grades = tuple(tuple(row) for row in self.grades)
@@ -122,11 +154,20 @@ class TSModel:
 
     # -- grades ----------------------------------------------------------------
     def premise(self, x: np.ndarray) -> np.ndarray:
-        """Premise variables z = x[premises]; ``x`` of shape (n,) or (N, n)."""
+        """Premise variables z = x[premises] (or g(x)); ``x`` of shape (n,) or (N, n)."""
         x = np.asarray(x, dtype=float)
         if x.shape[-1] != self.n:
             raise DimensionError(f"x: expected last dimension {self.n}, got shape {x.shape}")
+        if self.premise_map is not None:
+            z = self.premise_map.evaluate(np.atleast_2d(x))
+            return z[0] if x.ndim == 1 else z
         return x[..., list(self.premises)]
+
+    def premise_names(self) -> tuple[str, ...]:
+        """Readable name of each premise variable."""
+        if self.premise_map is not None:
+            return self.premise_map.names
+        return tuple(self.state_names[k] for k in self.premises)
 
     def weights(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rule weights w_i(z) = prod_j M_j^i(z_j) (product t-norm) and dw_i/dz_j.
@@ -184,9 +225,9 @@ class TSModel:
         if np.any(bad):
             k = int(np.flatnonzero(bad)[0])
             xb = np.atleast_2d(x)[k]
-            zs = ", ".join(
-                f"{self.state_names[s]} = {xb[s]:.6g}" for s in self.premises
-            )
+            zb = np.atleast_2d(z)[k]
+            zs = ", ".join(f"{name} = {v:.6g}" for name, v in zip(self.premise_names(), zb,
+                                                                 strict=True))
             raise ModelError(
                 f"every rule weight is 0 at state x = {np.array2string(xb, precision=6)} "
                 f"(premises {zs}): the fuzzy model does not cover this point"

@@ -69,6 +69,11 @@ class Plant(ABC):
         """Analytic Jacobian (df/dx, df/du) at (x, u), or ``None`` when the plant has none."""
         return None
 
+    def sdc_symbolic(self, params=None):
+        """SDC form as sympy matrices ``(A(x), B(x), states)``, or ``None`` (plants from equations
+        have it; it is what sector-nonlinearity models are built from)."""
+        return None
+
     def param_vector(self, params=None) -> np.ndarray:
         """Parameters packed in field order as the float64 vector the compiled rhs takes."""
         params = params if params is not None else self.params

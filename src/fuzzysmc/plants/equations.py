@@ -185,6 +185,7 @@ class EquationPlant(Plant):
                 A[i, j] += coeff / den
         self._sdc = (sp.lambdify((*X, *P), A, "numpy"), sp.lambdify((*X, *U, *P), Bx, "numpy"))
         self._sdc_error = ""
+        self._sdc_sym = (A, Bx)
 
     def _assign(self, term):
         import sympy as sp
@@ -217,6 +218,21 @@ class EquationPlant(Plant):
         args = (*np.asarray(x, float), *np.atleast_1d(np.asarray(u, float)), *p)
         return (np.array(self._jx(*args), dtype=float).reshape(self.n, self.n),
                 np.array(self._ju(*args), dtype=float).reshape(self.n, self.m))
+
+    def sdc_symbolic(self, params=None):
+        """SDC form f(x, u) = A(x) x + B(x) u as sympy matrices with the parameters substituted.
+
+        Returns
+        -------
+        A : sympy.Matrix, shape (n, n)
+        B : sympy.Matrix, shape (n, m)
+        states : tuple of sympy.Symbol, length n
+        """
+        if self._sdc is None:
+            raise ConfigError(self._sdc_error, key="model.source")
+        values = dict(zip(self._p, self.param_vector(params), strict=True))
+        A, B = (M.xreplace(values) for M in self._sdc_sym)
+        return A, B, tuple(self._x)
 
     def sdc(self, x, params=None):
         if self._sdc is None:

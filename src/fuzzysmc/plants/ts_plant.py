@@ -8,6 +8,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..errors import ModelError
 from ..fuzzy._compiled import encode_unique, mf_eval
 from ..fuzzy.model import TSModel
 from .base import Plant
@@ -71,6 +72,9 @@ class TSPlant(Plant):
     Params = type(None)
 
     def __init__(self, model: TSModel):
+        if model.premise_map is not None:
+            raise ModelError("a sector-nonlinearity model equals its nonlinear plant inside the "
+                             "region: simulate with the [plant] itself, not the T-S model")
         self.model = model
         self.params = None
         self.n = model.n  # type: ignore[misc]

@@ -109,9 +109,8 @@ def _sigmoid_lines(e: _Emitter, name: str, a: str, c: str, z: str) -> None:
     e(f"{name} = 1.0 / (1.0 + math.exp(arg_))", 2)
 
 
-def _grade_lines(e: _Emitter, q: int, kind: int) -> None:
-    """g{q}, gd{q}: grade and derivative of unique membership q; sigmoids emitted inline."""
-    z = f"x[prem[uprem[{q}]]]"
+def _grade_lines(e: _Emitter, q: int, kind: int, z: str) -> None:
+    """g{q}, gd{q}: grade and derivative of unique membership q at premise value ``z``."""
     if kind == 0:  # sigmf
         e(f"z_ = {z}")
         _sigmoid_lines(e, "s1_", f"upar[{q}, 0]", f"upar[{q}, 1]", "z_")
@@ -128,8 +127,12 @@ def _grade_lines(e: _Emitter, q: int, kind: int) -> None:
           f"upar[{q}, 3], {z})")
 
 
-def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
-    """Source of a specialised ``_controller``: law (21), adaptive laws (22), C'x of (24)-(25)."""
+def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) -> str:
+    """Source of a specialised ``_controller``: law (21), adaptive laws (22), C'x of (24)-(25).
+
+    ``premise``: ``(code, uprem)`` for premise variables z_j = g_j(x) (sector models): each
+    ``code[j]`` is pasted as scalar code and unique membership q reads ``z_{uprem[q]}``.
+    """
     U = int(uidx.max()) + 1
     ukind = np.asarray(ukind)
     e = _Emitter()
@@ -138,8 +141,13 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind) -> str:
     # one exit only (a failure sets st_ and the arithmetic goes on with inf/nan): numba's
     # reference-count pruning fails on several exits, which tripled the cost of the law
     e("st_ = 0")
+    if premise is not None:
+        code, uprem = premise
+        for j, expr in enumerate(code):
+            e(f"zp{j} = {expr}")
     for q in range(U):
-        _grade_lines(e, q, int(ukind[q]))
+        z = f"x[prem[uprem[{q}]]]" if premise is None else f"zp{int(uprem[q])}"
+        _grade_lines(e, q, int(ukind[q]), z)
     for i in range(r):
         facs = []
         for j in range(p):
@@ -311,20 +319,22 @@ def _source_digest() -> str:
 
 def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: np.ndarray,
                        kind: str, cdot: str, plant_rhs, *, unroll: bool = True,
-                       ukind: np.ndarray | None = None, dist_struct=None):
+                       ukind: np.ndarray | None = None, dist_struct=None, premise=None):
     """The ``run_kernel`` of a module generated for this structure and plant (cached on disk).
 
     The plant's compiled rhs is imported by the generated module as the global ``_plant_rhs``
     (a first-class function argument would change numba's cache key in every process). With
     ``unroll=False`` the module uses the generic, looping law and disturbance of
-    :mod:`fuzzysmc.sim._kernels` (large structures).
+    :mod:`fuzzysmc.sim._kernels` (large structures). ``premise`` = ``(code, uprem)`` for
+    premise variables that are functions of x (sector models; unrolled kernels only).
     """
     py = getattr(plant_rhs, "py_func", plant_rhs)
     plant_mod, plant_name = py.__module__, py.__name__
     if unroll:
         ukind = np.full(int(uidx.max()) + 1, -1) if ukind is None else np.asarray(ukind)
+        prem_key = None if premise is None else (tuple(premise[0]), np.asarray(premise[1]).tolist())
         key_src = repr((n, m, r, p, uidx.tolist(), uneg.tolist(), ukind.tolist(), kind, cdot,
-                        plant_mod, plant_name, dist_struct))
+                        plant_mod, plant_name, dist_struct, prem_key))
     else:
         key_src = repr(("generic", plant_mod, plant_name))
     name = "fuzzysmc_kernel_" + hashlib.sha256(
@@ -333,7 +343,7 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
         return _LOADED[name]
     if unroll:
         ctrl = ('@numba.njit(cache=True, inline="always", error_model="numpy")\n'
-                + _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind))
+                + _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise))
         if dist_struct is not None:
             ctrl += ('\n\n@numba.njit(cache=True, inline="always", error_model="numpy")\n'
                      + _disturbance_source(m, *dist_struct))

@@ -170,6 +170,19 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     )
     kind = "smc" if is_smc else "feedback"
     unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
+    premise = None
+    if model.premise_map is not None:  # z = g(x): only the generated kernels evaluate g
+        if not can_specialise(model.n, model.m, model.r, model.p):
+            raise ConfigError(
+                f"a sector model with r = {model.r}, p = {model.p} (n = {model.n}, m = {model.m}) "
+                "is too large for the generated kernel (m <= 2, n*n*r <= 600, r*p <= 64): "
+                "reduce it (model.max_premises)", key="model")
+        if need_h and hold > 1:
+            raise ConfigError("a rule-weighted disturbance with sampled-data control needs the "
+                              "grades between samples, which a sector model's kernel does not "
+                              "evaluate", key="simulation.disturbance")
+        unroll = True
+        premise = (model.premise_map.code, grades.uprem)
     dist_struct = (
         tuple((int(row[0]), int(row[1])) for row in dist.sinusoids),
         tuple(int(row[0]) for row in dist.steps),
@@ -177,7 +190,7 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     )
     kernel = specialised_kernel(model.n, model.m, model.r, model.p, grades.uidx, grades.uneg,
                                 kind, opt.cdot, plant.compiled_rhs, unroll=unroll,
-                                ukind=grades.ukind, dist_struct=dist_struct)
+                                ukind=grades.ukind, dist_struct=dist_struct, premise=premise)
     return Loop(
         kernel=kernel, plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
         arrays=arrays, cf=cf, ci=ci,

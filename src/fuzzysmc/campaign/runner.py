@@ -1,0 +1,270 @@
+"""``fuzzysmc campaign``: plan once, run chunks on local cores or a Dask cluster, keep every chunk.
+
+Executors:
+
+* default: a thread pool with one thread per local core in this process. The compiled kernel
+  releases the GIL (``nogil``), so the threads run the loops in parallel with no process
+  start-up and no copy of the plan;
+* ``workers=N``: a local Dask cluster (``distributed.LocalCluster``, N single-threaded worker
+  processes);
+* ``scheduler=ADDRESS``: an existing Dask cluster. Workers need fuzzysmc installed; they
+  rebuild the loops from the plan (plain data) once per process.
+
+Workers return their chunk's columns and this process writes every chunk (atomically), so a
+worker that dies loses nothing: Dask re-runs its task elsewhere and each chunk is written once.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from .spec import CampaignSpec, campaign_from_config, spec_digest
+from .store import CampaignStore
+from .worker import CampaignPlan, ControllerDef, prepared, run_chunk
+
+__all__ = ["build_plan", "run_campaign", "Progress"]
+
+
+def build_plan(cfg, spec: CampaignSpec, *, log=None) -> tuple[CampaignPlan, dict]:
+    """Design the campaign's controllers once (the LMIs are not re-solved per run or worker).
+
+    Returns
+    -------
+    plan : CampaignPlan
+    designs : dict
+        Verdicts and the fixed gain, for the summary.
+
+    Raises
+    ------
+    ConfigError
+        When a listed controller's design is not certified, or no fixed gain exists.
+    """
+    from ..analysis.compare import LABELS, build_controllers, options_from_config
+
+    if cfg.simulation.x0 is None and spec.x0_mode == "fixed":
+        raise ConfigError("a campaign needs [simulation] x0 or a [campaign.x0] set",
+                          key="simulation.x0")
+    opts = replace(options_from_config(cfg), controllers=spec.controllers)
+    if log:
+        log(f"designing {', '.join(spec.controllers)} ...")
+    specs, designs, fixed = build_controllers(cfg, opts)
+    defs = []
+    for name in spec.controllers:
+        c = specs.get(name)
+        if c is None:
+            raise ConfigError(f"controller {name!r}: no fixed switching gain found below "
+                              f"compare.gain_max", key="campaign.controllers")
+        if not hasattr(c, "kind"):
+            raise ConfigError(f"controller {name!r}: its design is {c.verdict}, not certified; "
+                              "remove it from the campaign", key="campaign.controllers")
+        variant = "identical_b" if name == "identical_b_smc" else "config"
+        defs.append(ControllerDef(name, c.label or LABELS[name], c.kind, np.array(c.G, float),
+                                  np.array(c.W, float), np.array(c.K, float), c.options, variant))
+    sim = cfg.simulation
+    sim = replace(sim, step=spec.step or sim.step, horizon=spec.horizon or sim.horizon)
+    n_steps = sim.n_steps
+    sim = replace(sim, record_every=max(1, -(-n_steps // (spec.trace_points - 1))),
+                  x0=sim.x0 if sim.x0 is not None else tuple(np.zeros(cfg.model.n)))
+    plan = CampaignPlan(spec_digest(cfg.raw), cfg.raw, cfg.path, tuple(defs), sim)
+    info = {"corrected": designs["corrected"].verdict,
+            "margin": designs["corrected"].margin,
+            "fixed_gain": None if fixed is None else fixed.get("gain")}
+    return plan, info
+
+
+class Progress:
+    """Runs done, rate and ETA: a bar on a terminal, plain lines (every 10 %) otherwise."""
+
+    def __init__(self, total: int, done: int = 0, stream=None, tty: bool | None = None):
+        self.total, self.done = total, done
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.t0 = time.monotonic()
+        self.start_done = done
+        self._last_line = -1
+
+    def update(self, runs: int) -> None:
+        self.done += runs
+        elapsed = max(time.monotonic() - self.t0, 1e-9)
+        rate = (self.done - self.start_done) / elapsed
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        frac = self.done / self.total if self.total else 1.0
+        text = (f"{self.done}/{self.total} runs, {rate:.1f} runs/s, ETA "
+                f"{_clock(eta) if np.isfinite(eta) else '?'}")
+        if self.tty:
+            width = 30
+            fill = int(round(width * frac))
+            self.stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {text}   ")
+            if self.done >= self.total:
+                self.stream.write("\n")
+        else:
+            decile = int(frac * 10)
+            if decile > self._last_line or self.done >= self.total:
+                self._last_line = decile
+                self.stream.write(f"campaign: {text}\n")
+        self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
+                 workers: int | None = None, resume: bool = False, progress: bool = True,
+                 threads: int | None = None, stream=None) -> dict:
+    """Run (or resume) the campaign of ``cfg`` into ``out``; returns the summary.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:8786``).
+    workers : int, optional
+        Start a local Dask cluster with this many worker processes.
+    resume : bool
+        Continue the campaign in ``out``: finished chunks are kept, missing ones run.
+    threads : int, optional
+        Threads of the default executor (default: every local core).
+    """
+    from .summary import write_summary
+
+    stream = stream or sys.stderr
+
+    def log(msg):
+        if progress:
+            stream.write(f"campaign: {msg}\n")
+            stream.flush()
+
+    if scheduler is not None and workers is not None:
+        raise ConfigError("give --scheduler or --workers, not both", key="--workers")
+    for flag, v in (("--workers", workers), ("--threads", threads)):
+        if v is not None and v < 1:
+            raise ConfigError(f"expected a number >= 1, got {v}", key=flag)
+    spec = campaign_from_config(cfg)
+    store = CampaignStore(out)
+    key = spec_digest(cfg.raw)
+    if resume and store.manifest_path.exists() and store.read_manifest().get("key") == key:
+        # the saved plan: the same designs bit for bit, whatever the LMI solver does today
+        plan = CampaignPlan.from_dict(store.read_plan())
+        info = store.read_manifest().get("designs", {})
+    else:
+        plan, info = build_plan(cfg, spec, log=log)
+    header = {"key": key, "config": cfg.path, "runs": spec.runs, "seed": spec.seed,
+              "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
+              "controllers": list(spec.controllers), "designs": info,
+              "step": plan.simulation.step, "horizon": plan.simulation.horizon}
+    manifest = store.open(header, plan.to_dict(), resume=resume)
+    n_ctrl = len(plan.controllers)
+    done = store.finished_chunks(manifest, lambda k: n_ctrl * (spec.chunk_len(k)))
+    manifest["chunks"] = {str(k): v for k, v in sorted(done.items())}
+    store.update_manifest(manifest)
+    todo = [k for k in range(spec.n_chunks) if k not in done]
+    runs_done = sum(spec.chunk_len(k) for k in done)
+    if done:
+        log(f"resuming: {len(done)} of {spec.n_chunks} chunks already done")
+    bar = Progress(spec.runs, int(runs_done), stream=stream) if progress else None
+    t_start = time.perf_counter()
+    steps = 0
+    if todo:
+        prepared(plan)  # compile (or load) every kernel here first: workers then load the cache
+        mode = "dask" if (scheduler or workers) else "threads"
+        for result in _execute(plan, todo, scheduler=scheduler, workers=workers,
+                               threads=threads, log=log):
+            k = result["chunk"]
+            if str(k) in manifest["chunks"]:
+                continue  # a duplicate result (a re-run task): the chunk is already written
+            manifest["chunks"][str(k)] = store.write_chunk(k, result["columns"])
+            store.update_manifest(manifest)
+            steps += result["steps"]
+            if bar:
+                bar.update(int(spec.chunk_len(k)))
+        log(f"{len(todo)} chunks in {time.perf_counter() - t_start:.1f} s ({mode})")
+    wall = time.perf_counter() - t_start
+    manifest["complete"] = len(manifest["chunks"]) == spec.n_chunks
+    manifest["last_session"] = {"chunks": len(todo), "run_steps": steps, "seconds": wall}
+    store.update_manifest(manifest)
+    return write_summary(store, spec, plan, manifest)
+
+
+def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log):
+    """Yield chunk results as they finish, from threads or a Dask cluster."""
+    if scheduler is None and workers is None:
+        n = threads or os.cpu_count() or 1
+        with ThreadPoolExecutor(max_workers=n) as pool:
+            futures = [pool.submit(run_chunk, plan, k) for k in todo]
+            for fut in as_completed(futures):
+                yield fut.result()
+        return
+    yield from _execute_dask(plan, todo, scheduler=scheduler, workers=workers, log=log)
+
+
+def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log):
+    try:
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
+    except ImportError:  # pragma: no cover - the extra is part of the dev install
+        raise ConfigError("Dask is not installed: pip install 'fuzzysmc[campaign]'",
+                          key="--scheduler") from None
+    cluster = None
+    try:
+        if scheduler is not None:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ConfigError(f"cannot connect to the Dask scheduler at {scheduler} ({exc})",
+                                  key="--scheduler") from None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        with client:
+            log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
+                f"{client.scheduler.address}")
+            plan_f = client.scatter(plan, broadcast=True)
+            futures = [client.submit(run_chunk, plan_f, k, key=f"fuzzysmc-chunk-{plan.key}-{k}",
+                                     retries=3, pure=False) for k in todo]
+            for fut in dask_completed(futures):
+                yield fut.result()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def campaign_command(config: str, *, out: str, scheduler=None, workers=None, threads=None,
+                     resume=False, print_json=False) -> int:
+    """CLI entry of ``fuzzysmc campaign``."""
+    import json
+
+    from ..config import load_config
+
+    cfg = load_config(config)
+    try:
+        summary = run_campaign(cfg, Path(out), scheduler=scheduler, workers=workers,
+                               threads=threads, resume=resume)
+    except ConfigError as exc:
+        if exc.file is None and (exc.key or "").split(".")[0] in ("campaign", "simulation",
+                                                                  "compare"):
+            raise exc.with_file(config) from None
+        raise
+    if print_json:
+        print(json.dumps(summary))
+    else:
+        for name, s in summary["controllers"].items():
+            print(f"{name:<16} success {100 * s['success_rate']:5.1f} % of {s['runs']} runs, "
+                  f"diverged {s['diverged']}, reaching time median "
+                  f"{_fmt(s['reaching_time']['median'])} s, settling median "
+                  f"{_fmt(s['settling_time']['median'])} s")
+        print(f"summary: {Path(out) / 'summary.md'}")
+    return 0
+
+
+def _fmt(v) -> str:
+    return "n/a" if v is None else f"{v:.3g}"

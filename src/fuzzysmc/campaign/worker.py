@@ -1,0 +1,193 @@
+"""What a worker does: rebuild the loops of a campaign plan once, then run chunks of runs.
+
+The plan is plain data (the parsed config, the controllers' matrices, the options), so it
+pickles to Dask workers on other machines and is saved as JSON for ``--resume``. A worker
+builds the config and prepares each controller's compiled loop once per process
+(:data:`_PREPARED`), then every run only swaps the plant parameters, x0 and disturbance
+arrays and calls the kernel: no Python per step.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..control.options import ControllerOptions
+from ..sim.engine import ControllerSpec, prepare, run
+from ..sim.metrics import METRIC_KEYS
+from ..sim.options import SimulationOptions
+from .spec import CampaignSpec, sample_run
+
+__all__ = ["ControllerDef", "CampaignPlan", "run_chunk", "METRIC_COLUMNS"]
+
+#: scalar metric columns of a chunk (rho_final is split in two)
+METRIC_COLUMNS = tuple(k for k in METRIC_KEYS if k != "rho_final") + ("rho0_final",
+                                                                        "rho1_final")
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerDef:
+    """A designed controller as data: ``model`` is ``"config"`` or ``"identical_b"``."""
+
+    name: str
+    label: str
+    kind: str
+    G: np.ndarray
+    W: np.ndarray
+    K: np.ndarray
+    options: ControllerOptions
+    model: str = "config"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "label": self.label, "kind": self.kind, "G": self.G.tolist(),
+                "W": self.W.tolist(), "K": self.K.tolist(), "options": asdict(self.options),
+                "model": self.model}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ControllerDef:
+        opts = dict(d["options"])
+        opts["rho0"] = tuple(opts["rho0"])
+        return cls(d["name"], d["label"], d["kind"], np.array(d["G"], dtype=float),
+                   np.array(d["W"], dtype=float), np.array(d["K"], dtype=float),
+                   ControllerOptions(**opts), d["model"])
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignPlan:
+    """Everything a worker needs, as data.
+
+    Attributes
+    ----------
+    key : str
+        Digest of the config (and so of the campaign).
+    config_raw : dict
+    config_path : str
+    controllers : tuple of ControllerDef
+    simulation : SimulationOptions
+        With the campaign's step/horizon and a record interval giving ``trace_points``.
+    """
+
+    key: str
+    config_raw: dict
+    config_path: str
+    controllers: tuple
+    simulation: SimulationOptions
+
+    def to_dict(self) -> dict:
+        sim = asdict(self.simulation)
+        return {"key": self.key, "config_path": self.config_path, "config_raw": self.config_raw,
+                "controllers": [c.to_dict() for c in self.controllers], "simulation": sim}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CampaignPlan:
+        sim = dict(d["simulation"])
+        sim["x0"] = tuple(sim["x0"]) if sim["x0"] is not None else None
+        return cls(d["key"], d["config_raw"], d["config_path"],
+                   tuple(ControllerDef.from_dict(c) for c in d["controllers"]),
+                   SimulationOptions(**sim))
+
+
+@dataclass
+class _Prepared:
+    spec: CampaignSpec
+    loops: dict
+    param_names: tuple
+    nominal_p: np.ndarray
+    nominal_x0: np.ndarray
+    sinusoids: np.ndarray
+    umax: dict
+
+
+_PREPARED: dict[str, _Prepared] = {}
+_LOCK = threading.Lock()
+
+
+def prepared(plan: CampaignPlan) -> _Prepared:
+    """The plan's loops in this process, built on first use (thread-safe)."""
+    with _LOCK:
+        if plan.key not in _PREPARED:
+            _PREPARED[plan.key] = _prepare(plan)
+        return _PREPARED[plan.key]
+
+
+def _prepare(plan: CampaignPlan) -> _Prepared:
+    from ..config import config_from_dict
+    from ..design.baselines import identical_b_model
+    from .spec import campaign_from_config
+
+    cfg = config_from_dict(plan.config_raw, path=plan.config_path)
+    spec = campaign_from_config(cfg)
+    models = {"config": cfg.model}
+    loops, umax = {}, {}
+    for c in plan.controllers:
+        if c.model not in models:
+            models[c.model] = identical_b_model(cfg.model)
+        ctrl = ControllerSpec(c.kind, models[c.model], c.G, c.W, c.K, c.options, c.label)
+        loops[c.name] = prepare(cfg.plant, ctrl, plan.simulation, cfg.disturbance)
+        umax[c.name] = c.options.umax
+    plant = cfg.plant
+    names = plant.param_names() if plant is not None else ()
+    nominal_p = next(iter(loops.values())).plant_p
+    return _Prepared(spec, loops, tuple(names), nominal_p, np.array(plan.simulation.x0, float),
+                     np.array(cfg.disturbance.sinusoids, dtype=float), umax)
+
+
+def run_chunk(plan: CampaignPlan, k: int) -> dict:
+    """Run chunk ``k`` (its runs times every controller); columns as NumPy arrays and lists.
+
+    Returns
+    -------
+    dict
+        ``{"chunk": k, "columns": {name: array}, "steps": int, "seconds": float}``; rows
+        ordered by run index, then controller (the plan's order).
+    """
+    from ..analysis.compare import outcome
+
+    prep = prepared(plan)
+    spec = prep.spec
+    start, stop = spec.chunk_runs(k)
+    T = spec.trace_points
+    rows: list[dict] = []
+    traces_x, traces_u, traj_x, traj_u = [], [], [], []
+    steps = 0
+    t0 = time.perf_counter()
+    for i in range(start, stop):
+        sample = sample_run(spec, i, param_names=prep.param_names, nominal_p=prep.nominal_p,
+                            nominal_x0=prep.nominal_x0, sinusoids=prep.sinusoids)
+        for c in plan.controllers:
+            loop = prep.loops[c.name]
+            dist = (np.ascontiguousarray(sample.sinusoids), *loop.dist[1:])
+            res = run(loop, plant_p=sample.plant_p, x0=sample.x0, dist=dist)
+            steps += int(res.info["steps"])
+            row = {"run": i, "controller": c.name, "outcome": outcome(res, prep.umax[c.name]),
+                   "status": res.status, "t_end": float(res.t_end), **sample.values}
+            for key in METRIC_KEYS:
+                v = res.metrics[key]
+                if key == "rho_final":
+                    row["rho0_final"], row["rho1_final"] = float(v[0]), float(v[1])
+                else:
+                    row[key] = float("nan") if v is None else float(v)
+            rows.append(row)
+            traces_x.append(_pad(res.x[:, 0], T))
+            traces_u.append(_pad(res.u[:, 0], T))
+            if spec.keep_trajectories:
+                traj_x.append(np.column_stack([_pad(res.x[:, j], T) for j in range(res.x.shape[1])]))
+                traj_u.append(np.column_stack([_pad(res.u[:, j], T) for j in range(res.u.shape[1])]))
+    columns = {key: [r[key] for r in rows] for key in rows[0]} if rows else {}
+    columns["x1_trace"] = np.array(traces_x)
+    columns["u1_trace"] = np.array(traces_u)
+    if spec.keep_trajectories:
+        columns["x_traj"] = np.array(traj_x).reshape(len(rows), -1)
+        columns["u_traj"] = np.array(traj_u).reshape(len(rows), -1)
+    return {"chunk": k, "columns": columns, "steps": steps,
+            "seconds": time.perf_counter() - t0}
+
+
+def _pad(v: np.ndarray, T: int) -> np.ndarray:
+    """The first T samples of ``v``, NaN-padded when the run stopped early (diverged)."""
+    out = np.full(T, np.nan)
+    out[: min(T, v.size)] = v[:T]
+    return out

@@ -1,0 +1,286 @@
+"""Monte-Carlo campaigns: spec checks, seeding, chunks, resume after SIGKILL, Dask with a killed
+worker, diverged runs. Real processes: the campaign CLI, `dask scheduler`, `dask worker`."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import ROOT
+from fuzzysmc.campaign import CampaignStore, campaign_from_config, run_campaign, sample_run
+from fuzzysmc.cli import main
+from fuzzysmc.config import load_config
+from fuzzysmc.errors import ConfigError
+
+PAPER = (ROOT / "examples" / "paper.toml").read_text()
+BASE = PAPER[: PAPER.index("[campaign]")]
+BIN = Path(sys.executable).parent
+
+# short runs (2 s at step 1e-3) keep the suite fast; the loop structure is the paper's, so the
+# compiled kernels are the ones the other tests already built
+CAMPAIGN = """
+[campaign]
+runs = {runs}
+seed = 7
+chunk_size = {chunk}
+controllers = {controllers}
+step = 1e-3
+horizon = {horizon}
+trace_points = 21
+{extra}
+
+[campaign.params]
+m = {{ dist = "uniform", low = -0.2, high = 0.2, relative = true }}
+f0 = {{ dist = "choice", values = [20.0, 22.915, 25.0] }}
+
+[campaign.disturbance]
+amplitude = {{ dist = "uniform", low = 0.0, high = 0.5 }}
+frequency = {{ dist = "normal", std = 0.1, relative = true }}
+
+[campaign.x0]
+mode = "box"
+low = ["-pi/3", 0, "-pi/5", 0]
+high = ["pi/3", 0, "pi/5", 0]
+"""
+
+
+def write_config(tmp_path, name="camp.toml", *, runs=24, chunk=5, horizon=2.0,
+                 controllers='["adaptive_smc", "lqr"]', extra="", base=BASE):
+    path = tmp_path / name
+    path.write_text(base + CAMPAIGN.format(runs=runs, chunk=chunk, controllers=controllers,
+                                           horizon=horizon, extra=extra))
+    return path
+
+
+def table_of(out):
+    t = CampaignStore(out).read_table().to_pydict()
+    order = sorted(range(len(t["run"])), key=lambda k: (t["run"][k], t["controller"][k]))
+    return {c: [v[k] for k in order] for c, v in t.items()}
+
+
+def assert_same(a, b):
+    assert a.keys() == b.keys()
+    for c in a:
+        assert len(a[c]) == len(b[c])
+        if isinstance(a[c][0], str):
+            assert a[c] == b[c], c
+            continue
+        # bit-identical, NaN where NaN (a reaching time a run does not have)
+        va, vb = np.array(a[c], dtype=float), np.array(b[c], dtype=float)
+        assert np.array_equal(va.view(np.int64), vb.view(np.int64)), c
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    cfg_path = write_config(tmp)
+    summary = run_campaign(load_config(cfg_path), tmp / "out", progress=False)
+    return cfg_path, tmp / "out", summary
+
+
+def test_spec_errors(tmp_path, capsys):
+    bad = {
+        "runs = 24": ("runs = 0", "campaign.runs"),
+        'dist = "uniform", low = -0.2': ('dist = "uniforn", low = -0.2', "campaign.params.m.dist"),
+        'm = { dist': ('mass = { dist', "campaign.params.mass"),
+        "trace_points = 21": ("trace_points = 21\nthreads = 3", "campaign.threads"),
+        '"adaptive_smc", "lqr"': ('"adaptive_smc", "pid"', "campaign.controllers"),
+        'low = ["-pi/3", 0, "-pi/5", 0]': ('low = ["-pi/3", 0]', "campaign.x0.low"),
+    }
+    good = write_config(tmp_path).read_text()
+    for k, (old, (new, key)) in enumerate(bad.items()):
+        path = tmp_path / f"bad{k}.toml"
+        assert old in good
+        path.write_text(good.replace(old, new, 1))
+        code = main(["campaign", str(path), "--out", str(tmp_path / f"o{k}")])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1, err
+        assert str(path) in err and f"'{key}'" in err, err
+        assert not (tmp_path / f"o{k}").exists()  # nothing written
+
+
+def test_seeded_per_run_whatever_the_chunking(tmp_path, reference_run):
+    cfg_path, out, _ = reference_run
+    cfg = load_config(cfg_path)
+    spec = campaign_from_config(cfg)
+    kw = {"param_names": cfg.plant.param_names(), "nominal_p": cfg.plant.param_vector(),
+          "nominal_x0": np.array(cfg.simulation.x0), "sinusoids": cfg.disturbance.sinusoids}
+    a, b = sample_run(spec, 5, **kw), sample_run(spec, 5, **kw)
+    assert a.values == b.values and a.values != sample_run(spec, 6, **kw).values
+    assert -np.pi / 3 <= a.x0[0] <= np.pi / 3 and a.values["p_f0"] in (20.0, 22.915, 25.0)
+    # other chunk size, one thread: the same table, bit for bit
+    other = write_config(tmp_path, chunk=7)
+    run_campaign(load_config(other), tmp_path / "o7", progress=False, threads=1)
+    assert_same(table_of(out), table_of(tmp_path / "o7"))
+
+
+def test_outputs(reference_run, capsys):
+    cfg_path, out, summary = reference_run
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["complete"] and man["n_chunks"] == 5 and len(man["chunks"]) == 5
+    for k, entry in man["chunks"].items():
+        path = CampaignStore(out).chunk_path(int(k))
+        assert pq.ParquetFile(path).metadata.num_rows == entry["rows"]
+    assert summary["rows"] == 48
+    smc = summary["controllers"]["adaptive_smc"]
+    assert smc["runs"] == 24 and 0.0 <= smc["success_rate"] <= 1.0
+    assert sum(smc["outcomes"].values()) == 24 and len(smc["worst"]) == 5
+    assert set(smc["worst"][0]["values"]) >= {"p_m", "p_f0", "d_amplitude", "x0_1"}
+    t = table_of(out)
+    assert len(t["x1_trace"][0]) == 21
+    for name in ("summary.json", "summary.md", "envelope.png", "histograms.png"):
+        assert (out / name).stat().st_size > 0
+    # --json prints the summary of a finished campaign on --resume (nothing left to run)
+    assert main(["campaign", str(cfg_path), "--out", str(out), "--resume", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["controllers"]["adaptive_smc"]["outcomes"] == smc["outcomes"]
+    # a second campaign into the same directory is refused, exit 2
+    assert main(["campaign", str(cfg_path), "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_diverged_runs_are_recorded(tmp_path):
+    # a divergence bound of 1.5 on |x_i| is crossed by the fast swings of the larger initial
+    # angles: those runs stop as diverged, keep their parameters, and the campaign goes on
+    base = BASE.replace("reaching_band = 1e-2", "reaching_band = 1e-2\ndivergence_bound = 1.5")
+    path = write_config(tmp_path, base=base, controllers='["adaptive_smc"]', runs=12, chunk=4)
+    summary = run_campaign(load_config(path), tmp_path / "out", progress=False)
+    t = table_of(tmp_path / "out")
+    diverged = [k for k, s in enumerate(t["status"]) if s == "diverged"]
+    assert diverged and len(diverged) < 12
+    assert summary["controllers"]["adaptive_smc"]["diverged"] == len(diverged)
+    for k in diverged:
+        assert t["outcome"][k] == "diverged" and np.isfinite(t["p_m"][k])
+        assert t["t_end"][k] < 2.0 and np.isnan(t["x1_trace"][k][-1])
+    assert summary["controllers"]["adaptive_smc"]["worst"][0]["outcome"] == "diverged"
+
+
+def _cli(*args):
+    return [sys.executable, "-c", "from fuzzysmc.cli import console_main; console_main()", *args]
+
+
+def _chunks_done(out: Path) -> int:
+    try:
+        return len(json.loads((out / "manifest.json").read_text())["chunks"])
+    except (OSError, json.JSONDecodeError, KeyError):
+        return 0
+
+
+def test_sigkill_then_resume_is_bit_identical(tmp_path):
+    cfg = write_config(tmp_path, runs=120, chunk=2, horizon=4.0)
+    whole = tmp_path / "whole"
+    run_campaign(load_config(cfg), whole, progress=False)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(_cli("campaign", str(cfg), "--out", str(out), "--threads", "1"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while _chunks_done(out) < 3 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = _chunks_done(out)
+    assert 3 <= done < 60, f"killed after {done} of 60 chunks"
+    assert not json.loads((out / "manifest.json").read_text())["complete"]
+    res = subprocess.run(_cli("campaign", str(cfg), "--out", str(out), "--resume"),
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "resuming" in res.stderr and "chunks already done" in res.stderr
+    assert_same(table_of(whole), table_of(out))
+    for k in range(60):  # the chunk files themselves are byte for byte the same
+        a, b = CampaignStore(whole).chunk_path(k), CampaignStore(out).chunk_path(k)
+        assert a.read_bytes() == b.read_bytes()
+    assert not list((out / "chunks").glob(".*.tmp"))
+
+
+def _start(cmd, **kw):
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
+
+
+def test_dask_cluster_survives_a_killed_worker(tmp_path, reference_run):
+    env = dict(os.environ)
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_start([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                     "--no-dashboard", "--scheduler-file", str(sched_file)], env=env)]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(_start([str(BIN / "dask"), "worker", address, "--nthreads", "1",
+                                 "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"], env=env))
+        cfg = write_config(tmp_path, runs=80, chunk=2, horizon=4.0)
+        out = tmp_path / "dask"
+        result: dict = {}
+
+        def go():
+            try:
+                result["summary"] = run_campaign(load_config(cfg), out, scheduler=address,
+                                                 progress=False)
+            except Exception as exc:  # noqa: BLE001 - re-raised in the test thread
+                result["error"] = exc
+
+        th = threading.Thread(target=go)
+        th.start()
+        while _chunks_done(out) < 2 and th.is_alive():
+            time.sleep(0.01)
+        victim = procs[1]
+        victim.send_signal(signal.SIGKILL)
+        victim.wait()
+        killed_at = _chunks_done(out)
+        th.join(timeout=300)
+        assert "error" not in result, result.get("error")
+        assert killed_at < 40, "the campaign ended before the worker was killed"
+        t = table_of(out)
+        pairs = list(zip(t["run"], t["controller"], strict=True))
+        assert len(pairs) == 160 and len(set(pairs)) == 160  # none lost, none twice
+        local = tmp_path / "local"
+        run_campaign(load_config(cfg), local, progress=False)
+        assert_same(t, table_of(local))
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_local_dask_cluster_equals_threads(tmp_path, reference_run):
+    cfg_path, out, _ = reference_run
+    run_campaign(load_config(cfg_path), tmp_path / "dl", workers=2, progress=False)
+    assert_same(table_of(out), table_of(tmp_path / "dl"))
+
+
+def test_progress_lines_when_not_a_tty(tmp_path):
+    import io
+
+    from fuzzysmc.campaign import Progress
+
+    buf = io.StringIO()
+    bar = Progress(100, stream=buf, tty=False)
+    for _ in range(20):
+        bar.update(5)
+    lines = buf.getvalue().splitlines()
+    assert 10 <= len(lines) <= 11 and lines[-1].startswith("campaign: 100/100 runs")
+    tty = io.StringIO()
+    bar = Progress(10, stream=tty, tty=True)
+    bar.update(5)
+    assert tty.getvalue().startswith("\r[") and "ETA" in tty.getvalue()
+
+
+def test_resume_refuses_another_config(tmp_path, reference_run):
+    cfg_path, out, _ = reference_run
+    other = write_config(tmp_path, runs=25)
+    with pytest.raises(ConfigError, match="another config"):
+        run_campaign(load_config(other), out, resume=True, progress=False)
