@@ -171,13 +171,15 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
     if done:
         log(f"resuming: {len(done)} of {spec.n_chunks} chunks already done")
     bar = Progress(spec.runs, int(runs_done), stream=stream) if progress else None
+    timing = {"prepare_seconds": 0.0, "startup_seconds": 0.0}
     t_start = time.perf_counter()
     steps = 0
     if todo:
         prepared(plan)  # compile (or load) every kernel here first: workers then load the cache
+        timing["prepare_seconds"] = time.perf_counter() - t_start
         mode = "dask" if (scheduler or workers) else "threads"
         for result in _execute(plan, todo, scheduler=scheduler, workers=workers,
-                               threads=threads, log=log):
+                               threads=threads, log=log, timing=timing):
             k = result["chunk"]
             if str(k) in manifest["chunks"]:
                 continue  # a duplicate result (a re-run task): the chunk is already written
@@ -185,16 +187,20 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
             store.update_manifest(manifest)
             steps += result["steps"]
             if bar:
-                bar.update(int(spec.chunk_len(k)))
+                bar.update(spec.chunk_len(k))
         log(f"{len(todo)} chunks in {time.perf_counter() - t_start:.1f} s ({mode})")
     wall = time.perf_counter() - t_start
     manifest["complete"] = len(manifest["chunks"]) == spec.n_chunks
-    manifest["last_session"] = {"chunks": len(todo), "run_steps": steps, "seconds": wall}
+    # run_seconds: from the first task submitted to the last chunk written
+    run_s = wall - timing["prepare_seconds"] - timing["startup_seconds"]
+    manifest["last_session"] = {"chunks": len(todo), "run_steps": steps, "seconds": wall,
+                                **timing, "run_seconds": run_s,
+                                "run_steps_per_second": steps / run_s if steps else None}
     store.update_manifest(manifest)
     return write_summary(store, spec, plan, manifest)
 
 
-def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log):
+def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log, timing):
     """Yield chunk results as they finish, from threads or a Dask cluster."""
     if scheduler is None and workers is None:
         n = threads or os.cpu_count() or 1
@@ -203,10 +209,12 @@ def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log
             for fut in as_completed(futures):
                 yield fut.result()
         return
-    yield from _execute_dask(plan, todo, scheduler=scheduler, workers=workers, log=log)
+    yield from _execute_dask(plan, todo, scheduler=scheduler, workers=workers, log=log,
+                             timing=timing)
 
 
-def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log):
+def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log, timing):
+    """Yield chunk results from a Dask cluster; ``timing["startup_seconds"]``: connect/start."""
     try:
         from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
@@ -214,6 +222,7 @@ def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log):
         raise ConfigError("Dask is not installed: pip install 'fuzzysmc[campaign]'",
                           key="--scheduler") from None
     cluster = None
+    t0 = time.perf_counter()
     try:
         if scheduler is not None:
             try:
@@ -229,6 +238,7 @@ def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log):
             log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
                 f"{client.scheduler.address}")
             plan_f = client.scatter(plan, broadcast=True)
+            timing["startup_seconds"] = time.perf_counter() - t0
             futures = [client.submit(run_chunk, plan_f, k, key=f"fuzzysmc-chunk-{plan.key}-{k}",
                                      retries=3, pure=False) for k in todo]
             for fut in dask_completed(futures):
