@@ -10,7 +10,7 @@ from fuzzysmc.sim import Disturbance, SimulationOptions, simulate, smc_controlle
 from fuzzysmc.sim.reference import simulate_reference
 
 
-def _compare(plant, spec, sim, dist, steps):
+def _compare(plant, spec, sim, dist, steps, utol=1e-11):
     sim = replace(sim, horizon=steps * sim.step, record_every=1)
     fast = simulate(plant, spec, sim, dist)
     ref = simulate_reference(plant, spec, sim, dist)
@@ -18,7 +18,7 @@ def _compare(plant, spec, sim, dist, steps):
     assert n == steps + 1
     scale = 1 + np.max(np.abs(ref["x"]))
     assert np.max(np.abs(fast.x[:n] - ref["x"][:n])) / scale < 1e-11
-    assert np.max(np.abs(fast.u[:n] - ref["u"][:n])) / (1 + np.max(np.abs(ref["u"]))) < 1e-11
+    assert np.max(np.abs(fast.u[:n] - ref["u"][:n])) / (1 + np.max(np.abs(ref["u"]))) < utol
     assert np.max(np.abs(fast.rho[:n] - ref["rho"][:n])) < 1e-12
     assert np.max(np.abs(fast.h[:n] - ref["h"][:n])) < 1e-12
     return fast
@@ -55,8 +55,11 @@ def test_compiled_equals_reference_random_m2(cdot):
     sim = SimulationOptions(x0=(0.5, -0.3, 0.2), step=1e-3)
     dist = Disturbance(np.array([[0, -1, 0.1, 2.0, 0.0], [1, -1, 0.05, 1.0, 0.3]]))
     # 400 steps: later (t ~ 0.7 s) this random loop's |u| grows to ~400 and the step-1e-3
-    # discretisation becomes stiff, amplifying round-off exponentially in both implementations
-    _compare(None, spec, sim, dist, 400)
+    # discretisation becomes stiff, amplifying round-off exponentially in both implementations.
+    # u to 1e-10: here M(h) = B^T G B has condition number 3.2e4 and |W| = 841 at x0, so two
+    # evaluation orders of (21) (blended C(h), or the rule-pair products) differ by ~1e-11
+    # already at t = 0
+    _compare(None, spec, sim, dist, 400, utol=1e-10)
 
 
 def test_deterministic(paper_config, corrected_design):

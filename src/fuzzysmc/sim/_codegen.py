@@ -27,7 +27,7 @@ import numpy as np
 from .._io import cache_dir, load_generated_module
 from . import _kernels
 
-__all__ = ["specialised_kernel", "can_specialise"]
+__all__ = ["specialised_kernel", "can_specialise", "law_products", "uses_products"]
 
 _LOADED: dict[str, object] = {}
 
@@ -35,6 +35,40 @@ _LOADED: dict[str, object] = {}
 def can_specialise(n: int, m: int, r: int, p: int) -> bool:
     """Whether the unrolled kernel is used for these dimensions."""
     return m <= 2 and n * n * r <= 600 and r * p <= 64
+
+
+def uses_products(n: int, m: int, r: int, kind: str, cdot: str) -> bool:
+    """Whether the generated law works from the rule-pair products of :func:`law_products`.
+
+    It does when that costs fewer multiply-adds than blending A(h), B(h) first (small r, as in
+    the paper: 44 instead of 84 for r = 2, n = 4, m = 1). The robust C'x bound needs C(h)
+    itself and keeps the blended form.
+    """
+    if kind != "smc" or cdot == "robust":
+        return False
+    pairs = r * m * n + r * r * m * n + 2 * r * r * m * m
+    blended = r * n * n + r * n * m + 2 * n * n * m + 2 * n * m * m + n * m
+    return pairs <= blended
+
+
+def law_products(A: np.ndarray, B: np.ndarray, G: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """Rule-pair products of law (21), flattened: Y_i, Y_i A_j, Y_i B_j, B_i^T G B_j.
+
+    With Y_i = B_i^T W, the surface C(h) = M(h)^-1 Y(h) of (21) gives
+    C x = M^-1 sum_i h_i Y_i x, C A(h) x = M^-1 sum_ij h_i h_j Y_i A_j x,
+    C B(h) = M^-1 sum_ij h_i h_j Y_i B_j and M(h) = sum_ij h_i h_j B_i^T G B_j, so the law
+    needs no blended matrix. Layout (row-major): Y (r, m, n), YA (r, r, m, n), YB (r, r, m, m),
+    MP (r, r, m, m).
+
+    Returns
+    -------
+    ndarray, shape (r m n + r^2 m n + 2 r^2 m^2,)
+    """
+    Y = np.einsum("ika,kb->iab", B, W)
+    YA = np.einsum("iab,jbc->ijac", Y, A)
+    YB = np.einsum("iab,jbc->ijac", Y, B)
+    MP = np.einsum("ika,kl,jlc->ijac", B, G, B)
+    return np.ascontiguousarray(np.concatenate([Y.ravel(), YA.ravel(), YB.ravel(), MP.ravel()]))
 
 
 class _Emitter:
@@ -137,7 +171,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
     ukind = np.asarray(ukind)
     e = _Emitter()
     e("def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):", 0)
-    e("A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md")
+    e("A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, uneg = md")
     # one exit only (a failure sets st_ and the arithmetic goes on with inf/nan): numba's
     # reference-count pruning fails on several exits, which tripled the cost of the law
     e("st_ = 0")
@@ -183,6 +217,9 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
         e("rhod[0] = 0.0")
         e("rhod[1] = 0.0")
         e("return st_, sat")
+        return "\n".join(e.lines) + "\n"
+    if uses_products(n, m, r, kind, cdot):
+        _products_law_lines(e, n, m, r, p, cdot)
         return "\n".join(e.lines) + "\n"
     hs = [f"h{i}" for i in range(r)]
     for a in range(n):
@@ -250,6 +287,72 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
                 for a in range(m):
                     e(f"nn2 += t{a} * t{a}")
         e(f"phi += np.sqrt(nn2) * np.sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn")
+    _switch_and_adapt_lines(e, m)
+    return "\n".join(e.lines) + "\n"
+
+
+def _products_law_lines(e: _Emitter, n: int, m: int, r: int, p: int, cdot: str) -> None:
+    """Law (21)-(22) from the rule-pair products (see :func:`law_products`); C'x exact or none."""
+    oYA = r * m * n
+    oYB = oYA + r * r * m * n
+    oMP = oYB + r * r * m * m
+
+    def pair_sum(name, base, cols):
+        for a in range(m):
+            for c in range(cols):
+                terms = [f"hh{i}_{j} * PC[{base + ((i * r + j) * m + a) * cols + c}]"
+                         for i in range(r) for j in range(r)]
+                e(f"{name}{a}{c} = {_sum(terms)}")
+
+    for i in range(r):
+        for j in range(r):
+            e(f"hh{i}_{j} = h{i} * h{j}")
+        for a in range(m):
+            e(f"yx{i}_{a} = {_sum([f'PC[{(i * m + a) * n + b}] * x[{b}]' for b in range(n)])}")
+    for a in range(m):
+        e(f"Yx{a} = {_sum([f'h{i} * yx{i}_{a}' for i in range(r)])}")
+        terms = []
+        for i in range(r):
+            for j in range(r):
+                row = oYA + ((i * r + j) * m + a) * n
+                terms.append(f"hh{i}_{j} * ({_sum([f'PC[{row + b}] * x[{b}]' for b in range(n)])})")
+        e(f"YAx{a} = {_sum(terms)}")
+    pair_sum("M", oMP, m)
+    pair_sum("YB", oYB, m)
+    _factor_lines(e, m, "M")
+    _solve_lines(e, m, "M", [f"Yx{a}" for a in range(m)], [f"S{a}" for a in range(m)])
+    _solve_lines(e, m, "M", [f"YAx{a}" for a in range(m)], [f"v{a}" for a in range(m)])
+    for c in range(m):
+        _solve_lines(e, m, "M", [f"YB{a}{c}" for a in range(m)], [f"CB{a}{c}" for a in range(m)])
+    for a in range(m):
+        e(f"S[{a}] = S{a}")
+    e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
+    e(f"Sn = np.sqrt({_sum([f'S{a} * S{a}' for a in range(m)])})")
+    if m == 1:
+        e("cbn = abs(CB00)")
+    else:
+        e("cbn = 0.5 * (math.hypot(CB00 + CB11, CB10 - CB01) + math.hypot(CB00 - CB11, CB01 + CB10))")
+    e("phi = cbn * (rho[0] + rho[1] * xn) + cf[2]")
+    if cdot == "exact":
+        # C'x = M^-1 (B'^T W x - M' S), B' = sum h_i' B_i, M' = sum (h_i' h_j + h_i h_j') MP_ij
+        for j in range(p):
+            e(f"zd{j} = {_sum([f'Z[{j}, {b}] * x[{b}]' for b in range(n)])}")
+        for i in range(r):
+            e(f"hd{i} = {_sum([f'dh{i}_{j} * zd{j}' for j in range(p)])}")
+        for i in range(r):
+            for j in range(r):
+                e(f"hh{i}_{j} = hd{i} * h{j} + h{i} * hd{j}")
+        pair_sum("dM", oMP, m)
+        rhs = [_sum([f"hd{i} * yx{i}_{a}" for i in range(r)]) + " - ("
+               + _sum([f"dM{a}{c} * S{c}" for c in range(m)]) + ")" for a in range(m)]
+        _solve_lines(e, m, "M", rhs, [f"q{a}" for a in range(m)])
+        for a in range(m):
+            e(f"v{a} += q{a}")
+    _switch_and_adapt_lines(e, m)
+
+
+def _switch_and_adapt_lines(e: _Emitter, m: int) -> None:
+    """u = -(C B)^-1 (v + phi sw(S)) with saturation, and the adaptive laws (22)."""
     for a in range(m):
         e(f"v{a} += phi * _switch(S{a}, ci[2], cf[3])")
     _factor_lines(e, m, "CB")
@@ -268,7 +371,6 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
     e("if rho[k] >= cf[6] and rhod[k] > 0.0:", 2)
     e("rhod[k] = 0.0", 3)
     e("return st_, sat")
-    return "\n".join(e.lines) + "\n"
 
 
 def _disturbance_source(m: int, sin_struct, step_struct, noise_on: bool) -> str:

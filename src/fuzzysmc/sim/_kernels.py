@@ -305,11 +305,11 @@ def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover 
 
     Fills u, rhod, S, h. Returns (status, saturated).
 
-    ``md`` = (A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg) and ``ws`` the scratch
+    ``md`` = (A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, uneg) and ``ws`` the scratch
     arrays are tuples so the function stays inlinable (a call with ~45 array arguments costs
     ~1 us in reference counting).
     """
-    A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg = md
+    A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, uneg = md  # PC: generated law only
     gv, gd, w, dw, Ah, Bh, GB, M, Y, C, CB, LU, piv, Ax, Wx, vm, qm, zd, hd, dB, dM, T = ws
     r, n, m = B.shape
     st = 0
@@ -342,7 +342,7 @@ def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover 
 _plant_rhs = None  # bound to the plant's compiled rhs in each generated module
 
 
-def run_kernel(plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg, cf, ci,
+def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, uneg, cf, ci,
                dsin, dstep, noise, nhold, nch, need_h, x0, rho0, dt, nsteps, method,
                hold_steps, rec_every, div_bound, band, settle_level,
                t_out, x_out, u_out, S_out, rho_out, h_out, metrics):  # pragma: no cover
@@ -383,7 +383,7 @@ def run_kernel(plant_p, A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg, 
     dB = np.empty((n, m))
     dM = np.empty((m, m))
     T = np.empty((m, n))
-    md = (A, B, G, W, Z, K, prem, ukind, uprem, upar, uidx, uneg)
+    md = (A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, uneg)
     ws = (gv, gd, w, dw, Ah, Bh, GB, M, Y, C, CB, LU, piv, Ax, Wx, vm, qm, zd, hd, dB, dM, T)
     x = x0.copy()
     rho = rho0.copy()

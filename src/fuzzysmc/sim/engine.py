@@ -19,7 +19,7 @@ from ..fuzzy._compiled import encode_unique
 from ..fuzzy.model import TSModel
 from ..plants.base import Plant
 from ..plants.ts_plant import TSPlant
-from ._codegen import can_specialise, specialised_kernel
+from ._codegen import can_specialise, law_products, specialised_kernel
 from ._kernels import STATUS
 from .disturbance import Disturbance
 from .metrics import metrics_from_kernel
@@ -166,7 +166,10 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
         np.ascontiguousarray(model.A), np.ascontiguousarray(model.B),
         np.ascontiguousarray(controller.G, dtype=float),
         np.ascontiguousarray(controller.W, dtype=float), np.ascontiguousarray(Z, dtype=float),
-        np.ascontiguousarray(controller.K, dtype=float), *grades.arrays(),
+        np.ascontiguousarray(controller.K, dtype=float),
+        law_products(model.A, model.B, np.asarray(controller.G, float),
+                     np.asarray(controller.W, float)),
+        *grades.arrays(),
     )
     kind = "smc" if is_smc else "feedback"
     unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
