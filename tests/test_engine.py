@@ -242,3 +242,17 @@ def test_generic_kernel_large_structure_equals_reference():
     sim = SimulationOptions(x0=tuple(0.1 * rng.normal(size=10)), step=1e-3)
     dist = Disturbance(np.array([[0, -1, 0.1, 2.0, 0.0], [1, 3, 0.05, 1.0, 0.3]]))
     _compare(None, spec, sim, dist, 150)
+
+
+def test_zero_order_hold_at_the_step(paper_config, corrected_design):
+    # sample_period = step: the law is evaluated once per step and held over its RK4 stages
+    # (a digital controller at the integration rate), not at every stage as the continuous law
+    c = paper_config
+    zoh = smc_controller(c.model, corrected_design,
+                         replace(c.controller, sample_period=c.simulation.step))
+    fast = _compare(c.plant, zoh, c.simulation, c.disturbance, 800)
+    cont = simulate(c.plant, smc_controller(c.model, corrected_design, c.controller),
+                    replace(c.simulation, horizon=800 * c.simulation.step, record_every=1),
+                    c.disturbance)
+    gap = np.max(np.abs(fast.x - cont.x))
+    assert 1e-12 < gap < 1e-3  # a different discretisation of the same loop, close to it

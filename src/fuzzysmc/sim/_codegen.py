@@ -412,6 +412,9 @@ from fuzzysmc.sim._kernels import _disturbance, _switch  # _disturbance may be r
 '''
 
 
+_SIZES = "    r, n, m = B.shape\n    p = prem.shape[0]\n    U = ukind.shape[0]\n"
+
+
 @functools.lru_cache(maxsize=1)
 def _source_digest() -> str:
     """Hash of this generator and of the kernel template (part of every module name)."""
@@ -451,10 +454,17 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
                      + _disturbance_source(m, *dist_struct))
     else:
         ctrl = "from fuzzysmc.sim._kernels import _controller  # generic, looping\n"
+    template = textwrap.dedent(inspect.getsource(_kernels.run_kernel))
+    if unroll:
+        # the sizes as constants: every loop of the step gets a compile-time trip count
+        U = int(uidx.max()) + 1
+        if _SIZES not in template:  # pragma: no cover - guards an edit of the template
+            raise RuntimeError("run_kernel template changed: update _codegen._SIZES")
+        template = template.replace(_SIZES, f"    r, n, m = {r}, {n}, {m}\n    p = {p}\n    U = {U}\n")
     body = (_HEADER.format(key=key_src)
             + f"from {plant_mod} import {plant_name} as _plant_rhs\n\n\n"
             + ctrl + "\n\n" + '@numba.njit(cache=True, nogil=True, error_model="numpy")\n'
-            + textwrap.dedent(inspect.getsource(_kernels.run_kernel)))
+            + template)
     module = load_generated_module(cache_dir("kernels"), name, body)
     _LOADED[name] = module.run_kernel
     return module.run_kernel

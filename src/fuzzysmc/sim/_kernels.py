@@ -413,12 +413,16 @@ def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, un
     t_event = nsteps * dt
     steps_done = nsteps
     stages = 4 if method == 0 else 1
+    settle2 = settle_level * settle_level
+    rec_count = 1  # counts down to the next record (no integer division per step)
+    hold_count = 0  # counts down to the next controller sample
     ca = (0.0, 0.5, 0.5, 1.0)
     cw = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
     for k in range(nsteps + 1):
         t = k * dt
-        # controller at the step start (held for hold_steps steps when sampled)
-        if hold_steps <= 1 or k % hold_steps == 0:
+        # controller at the step start; hold_steps 0: also at every stage (continuous law),
+        # k >= 1: held over k steps (sampled data; k = 1 is a zero-order hold over each step)
+        if hold_steps == 0 or hold_count == 0:
             status, sat = _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S)
             if status != 0:
                 t_event = t
@@ -426,6 +430,8 @@ def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, un
                 break
             if sat:
                 m_sat += 1.0
+            hold_count = hold_steps
+        hold_count -= 1
         # step-start bookkeeping
         xn2 = 0.0
         sabs = 0.0
@@ -436,9 +442,11 @@ def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, un
             m_umax = max(m_umax, abs(u[a]))
         if sabs > band:
             m_last_s = t
-        if math.sqrt(xn2) > settle_level:
+        if xn2 > settle2:
             m_last_x = t
-        if k % rec_every == 0:
+        rec_count -= 1
+        if rec_count == 0:
+            rec_count = rec_every
             t_out[nrec] = t
             for a in range(n):
                 x_out[nrec, a] = x[a]
@@ -477,7 +485,7 @@ def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, un
                     xs[a] = x[a] + ca[s] * dt * kx[s - 1, a]
                 rs[0] = rho[0] + ca[s] * dt * kr[s - 1, 0]
                 rs[1] = rho[1] + ca[s] * dt * kr[s - 1, 1]
-                if hold_steps <= 1:
+                if hold_steps == 0:
                     status, sat = _controller(xs, rs, md, cf, ci, ws, hs, dhs, u, rhod, S)
                     if status != 0:
                         t_event = ts
@@ -490,7 +498,8 @@ def run_kernel(plant_p, A, B, G, W, Z, K, PC, prem, ukind, uprem, upar, uidx, un
                         t_event = ts
                         steps_done = k
                         continue
-            _disturbance(ts, hs, dsin, dstep, noise, nhold, nch, d)
+            if s != 2 or need_h:  # stages 2 and 3 share their time: d(t) is the same
+                _disturbance(ts, hs, dsin, dstep, noise, nhold, nch, d)
             _plant_rhs(ts, xs, u, d, plant_p, kbuf)
             for a in range(n):
                 kx[s, a] = kbuf[a]

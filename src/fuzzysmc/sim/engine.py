@@ -144,7 +144,7 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     if not np.all(np.isfinite(x0)):
         raise ConfigError("expected finite numbers", key="simulation.x0")
     dt = float(sim.step)
-    hold = 1
+    hold = 0  # continuous law: evaluated at every integration stage
     if opt.sample_period > 0:
         ratio = opt.sample_period / dt
         hold = int(round(ratio))
@@ -180,7 +180,7 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
                 f"a sector model with r = {model.r}, p = {model.p} (n = {model.n}, m = {model.m}) "
                 "is too large for the generated kernel (m <= 2, n*n*r <= 600, r*p <= 64): "
                 "reduce it (model.max_premises)", key="model")
-        if need_h and hold > 1:
+        if need_h and hold > 0:
             raise ConfigError("a rule-weighted disturbance with sampled-data control needs the "
                               "grades between samples, which a sector model's kernel does not "
                               "evaluate", key="simulation.disturbance")

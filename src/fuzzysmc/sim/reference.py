@@ -54,7 +54,8 @@ def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: Simulatio
         law = _feedback_law(spec)
     dt = sim.step
     steps = sim.n_steps if n_steps is None else n_steps
-    hold = max(1, int(round(spec.options.sample_period / dt))) if spec.options.sample_period else 1
+    # hold 0: continuous law (evaluated at every stage); hold k >= 1: zero-order hold over k steps
+    hold = max(1, int(round(spec.options.sample_period / dt))) if spec.options.sample_period else 0
     x = np.array(sim.x0 if x0 is None else x0, dtype=float)
     rho = np.array(spec.options.rho0, dtype=float)
     out = {k: [] for k in ("t", "x", "u", "S", "rho", "h")}
@@ -64,7 +65,7 @@ def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: Simulatio
     wts = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
     for k in range(steps + 1):
         t = k * dt
-        if hold == 1 or k % hold == 0:
+        if hold == 0 or k % hold == 0:
             held = law(t, x, rho)
         for key, val in (("t", t), ("x", x.copy()), ("u", held.u), ("S", held.S),
                          ("rho", rho.copy()), ("h", held.h)):
@@ -79,8 +80,8 @@ def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: Simulatio
             else:
                 xs = x + a[s] * dt * kx[-1]
                 rs = rho + a[s] * dt * kr[-1]
-                ev = law(ts, xs, rs) if hold == 1 else held
-            h_s = ev.h if hold == 1 else (
+                ev = law(ts, xs, rs) if hold == 0 else held
+            h_s = ev.h if hold == 0 else (
                 model.memberships(xs)[0] if s > 0 else held.h)
             d = dist.evaluate(ts, h_s, model.m, noise)
             kx.append(np.asarray(plant.f(ts, xs, ev.u, d), dtype=float))
