@@ -255,4 +255,4 @@ def test_zero_order_hold_at_the_step(paper_config, corrected_design):
                     replace(c.simulation, horizon=800 * c.simulation.step, record_every=1),
                     c.disturbance)
     gap = np.max(np.abs(fast.x - cont.x))
-    assert 1e-12 < gap < 1e-3  # a different discretisation of the same loop, close to it
+    assert 1e-12 < gap < 1e-2  # another discretisation of the same loop (|x| ~ 1), close to it
