@@ -8,7 +8,9 @@ Figures (medians of K campaigns, each into a fresh directory):
 * ``single_thread``: the default executor limited to one thread (the reference of the ratios);
 * ``local``: the default executor (one thread per core; the kernel releases the GIL);
 * ``dask_local``: ``--workers <cores>`` (a local Dask cluster of single-threaded processes),
-  with the cluster start-up reported separately.
+  with the start-up (cluster, kernels loaded on every worker) reported separately;
+* ``local_zoh``: the default executor with the law held over each step
+  (``sample_period = step``: one law evaluation per step instead of four).
 
 run-steps/s = integration steps of every run / time from the first task to the last chunk
 written (chunks, manifest and progress included; the design, kernel loading and the summary
@@ -32,10 +34,12 @@ from fuzzysmc.config import config_from_dict, load_config
 CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 
 
-def _config(runs: int):
+def _config(runs: int, *, zoh: bool = False):
     cfg = load_config(CONFIG)
     raw = copy.deepcopy(cfg.raw)
     raw["campaign"].update(runs=runs, controllers=["adaptive_smc"], step=1e-3, horizon=10.0)
+    if zoh:  # the law held over each step instead of evaluated at every RK4 stage
+        raw["controller"]["sample_period"] = 1e-3
     return config_from_dict(raw, path=str(CONFIG))
 
 
@@ -68,8 +72,10 @@ def main() -> None:
     out["single_thread"] = _median([_once(cfg, threads=1) for _ in range(args.repeats)])
     out["local"] = _median([_once(cfg) for _ in range(args.repeats)])
     out["dask_local"] = _median([_once(cfg, workers=cores) for _ in range(max(1, args.repeats - 1))])
+    out["local_zoh"] = _median([_once(_config(args.runs, zoh=True))
+                                for _ in range(args.repeats)])
     ref = out["single_thread"]["run_steps_per_second"]
-    for k in ("local", "dask_local"):
+    for k in ("local", "dask_local", "local_zoh"):
         out[k]["ratio_to_single_thread"] = out[k]["run_steps_per_second"] / ref
     out["target_run_steps_per_second"] = 1.5e7
     if args.json:
@@ -77,7 +83,7 @@ def main() -> None:
         return
     print(f"{args.runs} runs x 10,000 steps (paper loop, RK4, step 1e-3), {cores} cores, "
           f"medians of {args.repeats}")
-    for k in ("single_thread", "local", "dask_local"):
+    for k in ("single_thread", "local", "dask_local", "local_zoh"):
         r = out[k]
         extra = f", start-up {r['startup_seconds']:.2f} s" if k == "dask_local" else ""
         ratio = f" ({r['ratio_to_single_thread']:.2f}x one thread)" if k != "single_thread" else ""

@@ -3,7 +3,10 @@ the NumPy reference loop, in the same run.
 
 Run: .venv/bin/python benchmarks/bench_sim.py [--json] [--repeats N] [--ref-steps K]
 Medians of N runs; compile time (first call) reported separately. The reference loop is
-timed over K steps (it runs at tens of microseconds per step).
+timed over K steps (it runs at tens of microseconds per step). ``engine_ns_per_step`` is the
+config as is (the continuous law, evaluated at each of the four RK4 stages);
+``engine_zoh_ns_per_step`` the same loop with the law held over each step
+(``sample_period = step``, one evaluation per step).
 """
 
 from __future__ import annotations
@@ -25,9 +28,9 @@ CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 EQ_CONFIG = Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum_equations.toml"
 
 
-def _engine_ns(cfg, res, repeats: int) -> tuple[float, float, float]:
+def _engine_ns(cfg, res, repeats: int, controller=None) -> tuple[float, float, float]:
     """(median ns/step, first-call seconds, median run seconds) of the config's loop."""
-    spec = smc_controller(cfg.model, res, cfg.controller)
+    spec = smc_controller(cfg.model, res, controller or cfg.controller)
     loop = prepare(cfg.plant, spec, cfg.simulation, cfg.disturbance)
     t0 = time.perf_counter()
     run(loop)
@@ -62,6 +65,9 @@ def main() -> None:
     eq_cfg = load_config(EQ_CONFIG)
     eq_ns, _, _ = _engine_ns(eq_cfg, res, args.repeats)
     builtin_ns, _, _ = _engine_ns(cfg, res, args.repeats)
+    # the law held over each step (sample_period = step): one law evaluation per step, not four
+    zoh_ns, _, _ = _engine_ns(cfg, res, args.repeats,
+                              replace(cfg.controller, sample_period=cfg.simulation.step))
     out = {
         "engine_ns_per_step": engine,
         "reference_ns_per_step": reference,
@@ -71,6 +77,8 @@ def main() -> None:
         "first_call_minus_run_s": first - median_run,
         "equations_plant_ns_per_step": eq_ns,
         "equations_over_builtin": eq_ns / builtin_ns,
+        "engine_zoh_ns_per_step": zoh_ns,
+        "zoh_over_continuous": zoh_ns / builtin_ns,
     }
     print(json.dumps(out) if args.json else "\n".join(f"{k}: {v:.4g}" for k, v in out.items()))
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import ConfigError
 from .spec import CampaignSpec, campaign_from_config, spec_digest
 from .store import CampaignStore
-from .worker import CampaignPlan, ControllerDef, prepared, run_chunk
+from .worker import CampaignPlan, ControllerDef, prepared, run_chunk, warm_up
 
 __all__ = ["build_plan", "run_campaign", "Progress"]
 
@@ -238,6 +238,10 @@ def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log, ti
             log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
                 f"{client.scheduler.address}")
             plan_f = client.scatter(plan, broadcast=True)
+            # every worker builds the loops (loads the compiled kernels) before the chunks go out
+            addresses = list(client.scheduler_info()["workers"])
+            client.gather([client.submit(warm_up, plan_f, workers=[a], allow_other_workers=False,
+                                         pure=False) for a in addresses])
             timing["startup_seconds"] = time.perf_counter() - t0
             futures = [client.submit(run_chunk, plan_f, k, key=f"fuzzysmc-chunk-{plan.key}-{k}",
                                      retries=3, pure=False) for k in todo]

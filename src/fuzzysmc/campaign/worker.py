@@ -21,12 +21,7 @@ from ..sim.metrics import METRIC_KEYS
 from ..sim.options import SimulationOptions
 from .spec import CampaignSpec, sample_run
 
-__all__ = ["ControllerDef", "CampaignPlan", "run_chunk", "METRIC_COLUMNS"]
-
-#: scalar metric columns of a chunk (rho_final is split in two)
-METRIC_COLUMNS = tuple(k for k in METRIC_KEYS if k != "rho_final") + ("rho0_final",
-                                                                        "rho1_final")
-
+__all__ = ["ControllerDef", "CampaignPlan", "run_chunk", "warm_up", "prepared"]
 
 @dataclass(frozen=True, eq=False)
 class ControllerDef:
@@ -111,6 +106,11 @@ def prepared(plan: CampaignPlan) -> _Prepared:
         if plan.key not in _PREPARED:
             _PREPARED[plan.key] = _prepare(plan)
         return _PREPARED[plan.key]
+
+
+def warm_up(plan: CampaignPlan) -> int:
+    """Build the plan's loops in this worker process; returns the number of controllers."""
+    return len(prepared(plan).loops)
 
 
 def _prepare(plan: CampaignPlan) -> _Prepared:
