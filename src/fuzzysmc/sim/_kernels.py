@@ -124,15 +124,15 @@ def _disturbance(t, h, dsin, dstep, noise, nhold, nch, d):  # pragma: no cover -
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _switch(s, kind, width):  # pragma: no cover - compiled
+    # sgn without branches: S changes sign at almost every step while sliding, and a
+    # mispredicted branch per evaluation cost more than the arithmetic
     if kind == 0:
-        if s > 0.0:
-            return 1.0
-        if s < 0.0:
-            return -1.0
-        return 0.0
-    if kind == 1:
-        return min(max(s / width, -1.0), 1.0)
-    return math.tanh(s / width)
+        v = np.float64(s > 0.0) - np.float64(s < 0.0)
+    elif kind == 1:
+        v = min(max(s / width, -1.0), 1.0)
+    else:
+        v = math.tanh(s / width)
+    return v
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
