@@ -231,8 +231,13 @@ def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log, ti
                 raise ConfigError(f"cannot connect to the Dask scheduler at {scheduler} ({exc})",
                                   key="--scheduler") from None
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            import dask
+
+            # tasks go to the workers as soon as they are submitted (no scheduler-side queue:
+            # each chunk would wait for a round trip to the scheduler)
+            with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
             client = Client(cluster)
         with client:
             log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
