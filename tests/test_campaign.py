@@ -284,3 +284,15 @@ def test_resume_refuses_another_config(tmp_path, reference_run):
     other = write_config(tmp_path, runs=25)
     with pytest.raises(ConfigError, match="another config"):
         run_campaign(load_config(other), out, resume=True, progress=False)
+
+
+def test_keep_trajectories(tmp_path):
+    path = write_config(tmp_path, runs=4, chunk=2, controllers='["adaptive_smc"]',
+                        extra="keep_trajectories = true")
+    run_campaign(load_config(path), tmp_path / "out", progress=False)
+    t = table_of(tmp_path / "out")
+    assert len(t["x_traj"]) == 4
+    assert len(t["x_traj"][0]) == 21 * 4 and len(t["u_traj"][0]) == 21
+    x = np.array(t["x_traj"][0]).reshape(21, 4)
+    assert np.array_equal(x[:, 0], np.array(t["x1_trace"][0]))  # the same decimation
+    assert x[0, 0] == t["x0_1"][0]

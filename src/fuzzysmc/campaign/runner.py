@@ -203,11 +203,13 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
 def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log, timing):
     """Yield chunk results as they finish, from threads or a Dask cluster."""
     if scheduler is None and workers is None:
-        n = threads or os.cpu_count() or 1
-        with ThreadPoolExecutor(max_workers=n) as pool:
+        pool = ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 1)
+        try:
             futures = [pool.submit(run_chunk, plan, k) for k in todo]
             for fut in as_completed(futures):
                 yield fut.result()
+        finally:  # on an error or Ctrl-C, drop the chunks not started instead of waiting
+            pool.shutdown(wait=False, cancel_futures=True)
         return
     yield from _execute_dask(plan, todo, scheduler=scheduler, workers=workers, log=log,
                              timing=timing)
