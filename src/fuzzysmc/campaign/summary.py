@@ -132,7 +132,8 @@ def _figures(store: CampaignStore, table, plan: CampaignPlan) -> dict:
                     ax.hist(vals, bins=30, alpha=0.5, label=c.name)
             ax.set_xlabel(f"{col.replace('_', ' ')} (s)")
             ax.set_ylabel("runs")
-        axes[0].legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
         names["histograms"] = plots.save(fig, store.root / "histograms")
         plt.close(fig)
     return names
@@ -150,7 +151,7 @@ def _report(summary: dict) -> Document:
                                                         else " (INCOMPLETE)"),
                  "uncertain: " + ", ".join(f"{k} {v}" for k, v in summary["uncertain"].items())])
     header = ["controller", "success", "outcomes", "reaching time median [p05, p95] (s)",
-              "settling time median [p05, p95] (s)", "max ||x(t_end)||"]
+              "settling time median [p05, p95] (s)", "max ‖x(t_end)‖"]
     rows = []
     for s in summary["controllers"].values():
         rt, st = s["reaching_time"], s["settling_time"]
@@ -162,7 +163,7 @@ def _report(summary: dict) -> Document:
     doc.table(header, rows)
     for s in summary["controllers"].values():
         doc.heading(f"Worst runs: {s['label']}", 3)
-        doc.table(["run", "outcome", "||x(t_end)||", "t_end", "values"],
+        doc.table(["run", "outcome", "‖x(t_end)‖", "t_end", "values"],
                   [[w["run"], w["outcome"], _fmt(w["final_state_norm"]), _fmt(w["t_end"]),
                     ", ".join(f"{k} = {v:.4g}" for k, v in w["values"].items())]
                    for w in s["worst"]])
