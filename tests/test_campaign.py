@@ -296,3 +296,12 @@ def test_keep_trajectories(tmp_path):
     x = np.array(t["x_traj"][0]).reshape(21, 4)
     assert np.array_equal(x[:, 0], np.array(t["x1_trace"][0]))  # the same decimation
     assert x[0, 0] == t["x0_1"][0]
+
+
+def test_unreachable_scheduler_writes_nothing(tmp_path, capsys, reference_run):
+    cfg_path, _, _ = reference_run
+    out = tmp_path / "none"
+    code = main(["campaign", str(cfg_path), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "'--scheduler'" in err[0] and "cannot connect" in err[0]
+    assert not out.exists()

@@ -134,8 +134,6 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
     threads : int, optional
         Threads of the default executor (default: every local core).
     """
-    from .summary import write_summary
-
     stream = stream or sys.stderr
 
     def log(msg):
@@ -149,6 +147,23 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
         if v is not None and v < 1:
             raise ConfigError(f"expected a number >= 1, got {v}", key=flag)
     spec = campaign_from_config(cfg)
+    t_connect = time.perf_counter()
+    client, cluster = _connect_dask(scheduler, workers) if (scheduler or workers) else (None, None)
+    connect_s = time.perf_counter() - t_connect
+    try:
+        return _run(cfg, spec, out, client=client, threads=threads, resume=resume,
+                    progress=progress, stream=stream, log=log, connect_s=connect_s)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _run(cfg, spec, out, *, client, threads, resume, progress, stream, log, connect_s) -> dict:
+    """The campaign once the executor is known (see :func:`run_campaign`)."""
+    from .summary import write_summary
+
     store = CampaignStore(out)
     key = spec_digest(cfg.raw)
     if resume and store.manifest_path.exists() and store.read_manifest().get("key") == key:
@@ -171,15 +186,15 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
     if done:
         log(f"resuming: {len(done)} of {spec.n_chunks} chunks already done")
     bar = Progress(spec.runs, int(runs_done), stream=stream) if progress else None
-    timing = {"prepare_seconds": 0.0, "startup_seconds": 0.0}
+    timing = {"prepare_seconds": 0.0, "startup_seconds": connect_s}
     t_start = time.perf_counter()
     steps = 0
     if todo:
         prepared(plan)  # compile (or load) every kernel here first: workers then load the cache
         timing["prepare_seconds"] = time.perf_counter() - t_start
-        mode = "dask" if (scheduler or workers) else "threads"
-        for result in _execute(plan, todo, scheduler=scheduler, workers=workers,
-                               threads=threads, log=log, timing=timing):
+        mode = "threads" if client is None else "dask"
+        for result in _execute(plan, todo, client=client, threads=threads, log=log,
+                               timing=timing):
             k = result["chunk"]
             if str(k) in manifest["chunks"]:
                 continue  # a duplicate result (a re-run task): the chunk is already written
@@ -200,9 +215,9 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
     return write_summary(store, spec, plan, manifest)
 
 
-def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log, timing):
-    """Yield chunk results as they finish, from threads or a Dask cluster."""
-    if scheduler is None and workers is None:
+def _execute(plan: CampaignPlan, todo: list, *, client, threads, log, timing):
+    """Yield chunk results as they finish, from threads or the Dask ``client``."""
+    if client is None:
         pool = ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 1)
         try:
             futures = [pool.submit(run_chunk, plan, k) for k in todo]
@@ -211,52 +226,59 @@ def _execute(plan: CampaignPlan, todo: list, *, scheduler, workers, threads, log
         finally:  # on an error or Ctrl-C, drop the chunks not started instead of waiting
             pool.shutdown(wait=False, cancel_futures=True)
         return
-    yield from _execute_dask(plan, todo, scheduler=scheduler, workers=workers, log=log,
-                             timing=timing)
+    yield from _execute_dask(plan, todo, client, log=log, timing=timing)
 
 
-def _execute_dask(plan: CampaignPlan, todo: list, *, scheduler, workers, log, timing):
-    """Yield chunk results from a Dask cluster; ``timing["startup_seconds"]``: connect/start."""
+def _connect_dask(scheduler: str | None, workers: int | None):
+    """(client, cluster): connect to ``scheduler`` or start a local cluster of ``workers``.
+
+    Called before anything is written, so a wrong address leaves no campaign directory.
+    """
     try:
         from distributed import Client, LocalCluster
-        from distributed import as_completed as dask_completed
     except ImportError:  # pragma: no cover - the extra is part of the dev install
         raise ConfigError("Dask is not installed: pip install 'fuzzysmc[campaign]'",
                           key="--scheduler") from None
-    cluster = None
-    t0 = time.perf_counter()
-    try:
-        if scheduler is not None:
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ConfigError(f"cannot connect to the Dask scheduler at {scheduler} ({exc})",
-                                  key="--scheduler") from None
-        else:
-            import dask
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"cannot connect to the Dask scheduler at {scheduler} ({exc})",
+                              key="--scheduler") from None
+        try:
+            client.wait_for_workers(1, timeout=30)
+        except TimeoutError:
+            client.close()
+            raise ConfigError(f"the Dask scheduler at {scheduler} has no workers (waited 30 s)",
+                              key="--scheduler") from None
+        return client, None
+    import dask
 
-            # tasks go to the workers as soon as they are submitted (no scheduler-side queue:
-            # each chunk would wait for a round trip to the scheduler)
-            with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-            client = Client(cluster)
-        with client:
-            log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
-                f"{client.scheduler.address}")
-            plan_f = client.scatter(plan, broadcast=True)
-            # every worker builds the loops (loads the compiled kernels) before the chunks go out
-            addresses = list(client.scheduler_info()["workers"])
-            client.gather([client.submit(warm_up, plan_f, workers=[a], allow_other_workers=False,
-                                         pure=False) for a in addresses])
-            timing["startup_seconds"] = time.perf_counter() - t0
-            futures = [client.submit(run_chunk, plan_f, k, key=f"fuzzysmc-chunk-{plan.key}-{k}",
-                                     retries=3, pure=False) for k in todo]
-            for fut in dask_completed(futures):
-                yield fut.result()
-    finally:
-        if cluster is not None:
-            cluster.close()
+    # tasks go to the workers as soon as they are submitted (no scheduler-side queue: each
+    # chunk would wait for a round trip to the scheduler)
+    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def _execute_dask(plan: CampaignPlan, todo: list, client, *, log, timing):
+    """Yield chunk results from a Dask cluster; adds the warm-up to ``startup_seconds``."""
+    from distributed import as_completed as dask_completed
+
+    t0 = time.perf_counter()
+    log(f"Dask: {len(client.scheduler_info()['workers'])} worker(s) at "
+        f"{client.scheduler.address}")
+    plan_f = client.scatter(plan, broadcast=True)
+    # every worker builds the loops (loads the compiled kernels) before the chunks go out
+    addresses = list(client.scheduler_info()["workers"])
+    client.gather([client.submit(warm_up, plan_f, workers=[a], allow_other_workers=False,
+                                 pure=False) for a in addresses])
+    timing["startup_seconds"] += time.perf_counter() - t0
+    futures = [client.submit(run_chunk, plan_f, k, key=f"fuzzysmc-chunk-{plan.key}-{k}",
+                             retries=3, pure=False) for k in todo]
+    for fut in dask_completed(futures):
+        yield fut.result()
 
 
 def campaign_command(config: str, *, out: str, scheduler=None, workers=None, threads=None,
