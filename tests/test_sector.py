@@ -119,13 +119,21 @@ def test_cli_model_reports_the_sector_model(capsys):
     assert data["r"] == 4 and data["sector"]["check"]["samples"] == 4096
 
 
-def test_cli_bad_region(tmp_path, capsys):
-    text = SECTOR_TOML.read_text().replace('x2 = [-3, 3] }', 'x2 = [3, -3] }')
+@pytest.mark.parametrize("old, new, key, words", [
+    ("x2 = [-3, 3] }", "x2 = [3, -3] }", "model.region.x2", "lo < hi"),
+    ("x2 = [-3, 3] }", "x9 = [-3, 3] }", "model.region.x9", "not a state"),
+    ("max_premises = 2 ", "max_premises = -1 ", "model.max_premises", "non-negative"),
+    ('region = { x1 = ["-pi/3", "pi/3"], x2 = [-3, 3] }', 'region = { x1 = ["-pi/3", "pi/3"] }',
+     "model", "missing bounds for x2"),
+])
+def test_cli_bad_sector_input(tmp_path, capsys, old, new, key, words):
+    text = SECTOR_TOML.read_text()
+    assert old in text
     bad = tmp_path / "bad.toml"
-    bad.write_text(text)
+    bad.write_text(text.replace(old, new))
     assert main(["model", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "model.region.x2" in err and "lo < hi" in err and len(err.splitlines()) == 1
+    assert f"'{key}'" in err and words in err and len(err.splitlines()) == 1 and str(bad) in err
 
 
 def test_sector_loop_engine_equals_reference_and_converges():

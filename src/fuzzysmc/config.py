@@ -272,6 +272,9 @@ def build_sector_model(table: dict, plant: Plant | None) -> SectorModel:
     region = {}
     for name, bounds in region_raw.items():
         key = f"model.region.{name}"
+        if name not in plant.state_names:
+            raise ConfigError(f"not a state; the states are {', '.join(plant.state_names)}",
+                              key=key)
         vec = as_vector(bounds, key=key, length=2)
         if not vec[0] < vec[1]:
             raise ConfigError(f"expected [lo, hi] with lo < hi, got {vec.tolist()}", key=key)

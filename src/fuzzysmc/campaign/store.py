@@ -103,8 +103,8 @@ class CampaignStore:
         """Chunks whole on disk: {k: entry}; temporary leftovers removed, bad files dropped."""
         import pyarrow.parquet as pq
 
-        for tmp in self.chunks.glob(".*.tmp"):
-            tmp.unlink(missing_ok=True)
+        for tmp in [*self.chunks.glob(".*.tmp"), *self.root.glob(".*.tmp")]:
+            tmp.unlink(missing_ok=True)  # writes cut short by a kill
         done = {}
         for path in sorted(self.chunks.glob("chunk-*.parquet")):
             k = int(path.stem.split("-")[1])
