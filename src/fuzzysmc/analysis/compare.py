@@ -207,8 +207,12 @@ def _fixed_gain(cfg: Config, opts: CompareOptions, corr) -> dict:
     return {"gain": hi, "bracket": [lo, hi], "found": True, "epsilon": opts.fixed_epsilon}
 
 
-def build_controllers(cfg: Config, opts: CompareOptions) -> tuple[dict, dict, dict | None]:
+def build_controllers(cfg: Config, opts: CompareOptions, *,
+                      only_listed: bool = False) -> tuple[dict, dict, dict | None]:
     """Design every controller of ``opts.controllers`` from the config's model.
+
+    With ``only_listed`` the baselines that are not listed are not designed (campaigns);
+    ``fuzzysmc compare`` reports every design.
 
     Returns
     -------
@@ -221,11 +225,14 @@ def build_controllers(cfg: Config, opts: CompareOptions) -> tuple[dict, dict, di
     """
     model = cfg.model
     designs: dict = {"corrected": design_corrected(model, cfg.design)}
-    mb = identical_b_model(model)
-    designs["identical_b_model"] = mb
-    designs["identical_b"] = design_corrected(mb, cfg.design)
-    designs["pdc"] = design_pdc(model, replace(cfg.design, x_min=1.0, trace_bound=1e4,
-                                               gain_bound=opts.pdc_gain_bound))
+    listed = set(opts.controllers) if only_listed else set(CONTROLLERS)
+    if "identical_b_smc" in listed:
+        mb = identical_b_model(model)
+        designs["identical_b_model"] = mb
+        designs["identical_b"] = design_corrected(mb, cfg.design)
+    if "pdc" in listed:
+        designs["pdc"] = design_pdc(model, replace(cfg.design, x_min=1.0, trace_bound=1e4,
+                                                   gain_bound=opts.pdc_gain_bound))
     A0, B0 = (linearize(cfg.plant, np.zeros(model.n)) if cfg.plant is not None
               else model.blend(model.memberships(np.zeros(model.n))[0]))
     K, _ = lqr_gain(A0, B0, opts.lqr_q * np.eye(model.n), opts.lqr_r * np.eye(model.m))

@@ -55,7 +55,7 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None) -> tuple[CampaignPlan, dict
     opts = replace(options_from_config(cfg), controllers=spec.controllers)
     if log:
         log(f"designing {', '.join(spec.controllers)} ...")
-    specs, designs, fixed = build_controllers(cfg, opts)
+    specs, designs, fixed = build_controllers(cfg, opts, only_listed=True)
     defs = []
     for name in spec.controllers:
         c = specs.get(name)
