@@ -63,8 +63,9 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None) -> tuple[CampaignPlan, dict
             raise ConfigError(f"controller {name!r}: no fixed switching gain found below "
                               f"compare.gain_max", key="campaign.controllers")
         if not hasattr(c, "kind"):
-            raise ConfigError(f"controller {name!r}: its design is {c.verdict}, not certified; "
-                              "remove it from the campaign", key="campaign.controllers")
+            raise ConfigError(f"controller {name!r}: its design is not certified (verdict "
+                              f"{c.verdict}); remove it from the campaign",
+                              key="campaign.controllers")
         variant = "identical_b" if name == "identical_b_smc" else "config"
         defs.append(ControllerDef(name, c.label or LABELS[name], c.kind, np.array(c.G, float),
                                   np.array(c.W, float), np.array(c.K, float), c.options, variant))
