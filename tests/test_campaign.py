@@ -305,3 +305,22 @@ def test_unreachable_scheduler_writes_nothing(tmp_path, capsys, reference_run):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "'--scheduler'" in err[0] and "cannot connect" in err[0]
     assert not out.exists()
+
+
+def test_noise_is_drawn_per_run(tmp_path):
+    # seeded noise of [simulation.disturbance]: a fresh realisation per run, the same one for
+    # the same run (the campaign's seed, not the config's noise seed, decides it)
+    base = BASE.replace('preset = "paper-input"',
+                        'preset = "paper-input"\nnoise = { std = 0.05, hold = 0.01 }')
+    path = write_config(tmp_path, base=base, runs=4, chunk=2, controllers='["adaptive_smc"]')
+    cfg = load_config(path)
+    spec = campaign_from_config(cfg)
+    kw = {"param_names": cfg.plant.param_names(), "nominal_p": cfg.plant.param_vector(),
+          "nominal_x0": np.array(cfg.simulation.x0), "sinusoids": cfg.disturbance.sinusoids,
+          "noise_std": 0.05, "noise_len": 300}
+    a, b = sample_run(spec, 1, **kw).noise, sample_run(spec, 2, **kw).noise
+    assert np.array_equal(a, sample_run(spec, 1, **kw).noise) and not np.array_equal(a, b)
+    assert 0.03 < np.std(a) < 0.07
+    run_campaign(cfg, tmp_path / "o1", progress=False)
+    run_campaign(cfg, tmp_path / "o2", progress=False, threads=1)
+    assert_same(table_of(tmp_path / "o1"), table_of(tmp_path / "o2"))

@@ -125,13 +125,15 @@ class CampaignSpec:
 
 @dataclass(frozen=True)
 class RunSample:
-    """What run i uses: plant parameter vector, x0, disturbance arrays and the drawn values."""
+    """What run i uses: plant parameter vector, x0, disturbance arrays (``noise`` None: the
+    config's) and the drawn values."""
 
     index: int
     plant_p: np.ndarray
     x0: np.ndarray
     sinusoids: np.ndarray
     values: dict
+    noise: np.ndarray | None = None
 
 
 def _dist(spec, key: str) -> Distribution:
@@ -274,8 +276,13 @@ def _x0(table, n: int) -> dict:
 
 
 def sample_run(spec: CampaignSpec, i: int, *, param_names: tuple, nominal_p: np.ndarray,
-               nominal_x0: np.ndarray, sinusoids: np.ndarray) -> RunSample:
-    """The uncertain values of run ``i``, from ``default_rng(SeedSequence([seed, i]))`` alone."""
+               nominal_x0: np.ndarray, sinusoids: np.ndarray, noise_std: float = 0.0,
+               noise_len: int = 1) -> RunSample:
+    """The uncertain values of run ``i``, from ``default_rng(SeedSequence([seed, i]))`` alone.
+
+    A noise component of [simulation.disturbance] gets a fresh realisation per run (same
+    standard deviation and hold), drawn last.
+    """
     rng = np.random.default_rng(np.random.SeedSequence([spec.seed, i]))
     values: dict = {}
     p = np.array(nominal_p, dtype=float)
@@ -300,7 +307,8 @@ def sample_run(spec: CampaignSpec, i: int, *, param_names: tuple, nominal_p: np.
         x0 = np.array(nominal_x0, dtype=float)
     for k, v in enumerate(x0):
         values[f"x0_{k + 1}"] = float(v)
-    return RunSample(i, p, x0, sins, values)
+    noise = noise_std * rng.standard_normal(noise_len) if noise_std > 0 else None
+    return RunSample(i, p, x0, sins, values, noise)
 
 
 def spec_digest(raw_config: dict) -> str:

@@ -94,6 +94,8 @@ class _Prepared:
     nominal_x0: np.ndarray
     sinusoids: np.ndarray
     umax: dict
+    noise_std: float
+    noise_len: int
 
 
 _PREPARED: dict[str, _Prepared] = {}
@@ -130,9 +132,12 @@ def _prepare(plan: CampaignPlan) -> _Prepared:
         umax[c.name] = c.options.umax
     plant = cfg.plant
     names = plant.param_names() if plant is not None else ()
-    nominal_p = next(iter(loops.values())).plant_p
-    return _Prepared(spec, loops, tuple(names), nominal_p, np.array(plan.simulation.x0, float),
-                     np.array(cfg.disturbance.sinusoids, dtype=float), umax)
+    first = next(iter(loops.values()))
+    noise_len = first.dist[2].shape[0]
+    return _Prepared(spec, loops, tuple(names), first.plant_p,
+                     np.array(plan.simulation.x0, float),
+                     np.array(cfg.disturbance.sinusoids, dtype=float), umax,
+                     float(cfg.disturbance.noise_std), int(noise_len))
 
 
 def run_chunk(plan: CampaignPlan, k: int) -> dict:
@@ -156,10 +161,13 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
     t0 = time.perf_counter()
     for i in range(start, stop):
         sample = sample_run(spec, i, param_names=prep.param_names, nominal_p=prep.nominal_p,
-                            nominal_x0=prep.nominal_x0, sinusoids=prep.sinusoids)
+                            nominal_x0=prep.nominal_x0, sinusoids=prep.sinusoids,
+                            noise_std=prep.noise_std, noise_len=prep.noise_len)
         for c in plan.controllers:
             loop = prep.loops[c.name]
-            dist = (np.ascontiguousarray(sample.sinusoids), *loop.dist[1:])
+            dsin, dstep, noise, *rest = loop.dist
+            dist = (np.ascontiguousarray(sample.sinusoids), dstep,
+                    noise if sample.noise is None else sample.noise, *rest)
             res = run(loop, plant_p=sample.plant_p, x0=sample.x0, dist=dist)
             steps += int(res.info["steps"])
             row = {"run": i, "controller": c.name, "outcome": outcome(res, prep.umax[c.name]),
