@@ -100,7 +100,7 @@ class Loop:
     dt: float
     n_steps: int
     method: int
-    hold_steps: int
+    hold_steps: int  # 0: the law at every RK4 stage; k >= 1: the law held over k steps
     record_every: int
     divergence_bound: float
     band: float
