@@ -324,3 +324,14 @@ def test_noise_is_drawn_per_run(tmp_path):
     run_campaign(cfg, tmp_path / "o1", progress=False)
     run_campaign(cfg, tmp_path / "o2", progress=False, threads=1)
     assert_same(table_of(tmp_path / "o1"), table_of(tmp_path / "o2"))
+
+
+def test_success_norm(tmp_path):
+    # the reference campaign (2 s horizon) converges to 1e-2 rarely; with success_norm = 10
+    # every completed, unsaturated run counts as converged
+    path = write_config(tmp_path, runs=4, chunk=2, controllers='["adaptive_smc"]',
+                        extra="success_norm = 10.0")
+    summary = run_campaign(load_config(path), tmp_path / "out", progress=False)
+    s = summary["controllers"]["adaptive_smc"]
+    assert s["success_rate"] == 1.0 and s["outcomes"] == {"converged": 4}
+    assert s["final_state_norm"]["max"] > 1e-2  # not converged by the default criterion

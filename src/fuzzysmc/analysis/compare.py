@@ -132,13 +132,14 @@ def options_from_config(cfg: Config) -> CompareOptions:
     return CompareOptions(**kw)
 
 
-def outcome(res, umax: float) -> str:
-    """Run status of the module docstring: converged, not converged, diverged, ..."""
+def outcome(res, umax: float, tol: float = 1e-2) -> str:
+    """Run status of the module docstring: converged (||x(t_end)|| < ``tol``), not converged,
+    diverged, actuator-saturated, failed."""
     if res.status != "completed":
         return "diverged" if res.status == "diverged" else res.status
     if np.isfinite(umax) and res.metrics["saturated_fraction"] > 0:
         return "actuator-saturated"
-    return "converged" if res.metrics["final_state_norm"] < 1e-2 else "not converged"
+    return "converged" if res.metrics["final_state_norm"] < tol else "not converged"
 
 
 def _scenarios(cfg: Config, opts: CompareOptions) -> list[dict]:

@@ -1,9 +1,10 @@
 """Campaign summary: success rates, time distributions, worst cases, envelopes and histograms.
 
 Per controller: runs, ``success_rate`` (outcome ``converged``: completed and
-||x(t_end)|| < 1e-2, as in ``fuzzysmc compare``), counts per outcome, quantiles (min, 5 %,
-median, 95 %, max) of reaching and settling time over the runs that have one, and the five
-worst runs (diverged first, then largest ||x(t_end)||) with their parameters.
+||x(t_end)|| < ``success_norm``, 1e-2 by default as in ``fuzzysmc compare``), counts per
+outcome, quantiles (min, 5 %, median, 95 %, max) of reaching and settling time over the runs
+that have one, and the five worst runs (diverged first, then largest ||x(t_end)||) with their
+parameters.
 """
 
 from __future__ import annotations

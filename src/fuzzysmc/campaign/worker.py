@@ -170,7 +170,8 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
                     noise if sample.noise is None else sample.noise, *rest)
             res = run(loop, plant_p=sample.plant_p, x0=sample.x0, dist=dist)
             steps += int(res.info["steps"])
-            row = {"run": i, "controller": c.name, "outcome": outcome(res, prep.umax[c.name]),
+            row = {"run": i, "controller": c.name,
+                   "outcome": outcome(res, prep.umax[c.name], spec.success_norm),
                    "status": res.status, "t_end": float(res.t_end), **sample.values}
             for key in METRIC_KEYS:
                 v = res.metrics[key]
