@@ -36,14 +36,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import as_vector, eval_number
 from ..errors import ConfigError
 
-__all__ = ["Distribution", "CampaignSpec", "RunSample", "campaign_from_config", "sample_run"]
+__all__ = ["Distribution", "CampaignSpec", "RunSample", "campaign_from_config", "sample_run",
+           "spec_digest"]
 
 DISTS = ("uniform", "normal", "choice", "fixed")
 KEYS = ("runs", "seed", "chunk_size", "controllers", "step", "horizon", "success_norm",
@@ -107,7 +108,6 @@ class CampaignSpec:
     x0_low: tuple = ()
     x0_high: tuple = ()
     x0_grid: tuple = ()  # (G, n) points for mode "grid"
-    raw: dict = field(default_factory=dict, compare=False)
 
     @property
     def n_chunks(self) -> int:
@@ -195,7 +195,7 @@ def campaign_from_config(cfg) -> CampaignSpec:
     for k in table:
         if k not in KEYS:
             raise ConfigError(f"unknown key; expected one of {', '.join(KEYS)}", key=f"campaign.{k}")
-    kw: dict = {"raw": table}
+    kw: dict = {}
     kw["runs"] = _int(table, "runs", 100, 1)
     kw["seed"] = _int(table, "seed", 0, 0)
     kw["chunk_size"] = _int(table, "chunk_size", 50, 1)
