@@ -335,3 +335,18 @@ def test_success_norm(tmp_path):
     s = summary["controllers"]["adaptive_smc"]
     assert s["success_rate"] == 1.0 and s["outcomes"] == {"converged": 4}
     assert s["final_state_norm"]["max"] > 1e-2  # not converged by the default criterion
+
+
+def test_resume_reruns_a_damaged_chunk(tmp_path):
+    path = write_config(tmp_path, runs=6, chunk=2, controllers='["adaptive_smc"]')
+    out = tmp_path / "out"
+    run_campaign(load_config(path), out, progress=False)
+    store = CampaignStore(out)
+    good = store.chunk_path(1).read_bytes()
+    store.chunk_path(1).write_bytes(b"not parquet")  # unreadable: re-run
+    store.chunk_path(2).unlink()  # missing: re-run
+    (store.chunks / ".chunk-000000.parquet.abc.tmp").write_bytes(b"cut short")
+    summary = run_campaign(load_config(path), out, resume=True, progress=False)
+    assert summary["last_session"]["chunks"] == 2 and summary["rows"] == 6
+    assert store.chunk_path(1).read_bytes() == good
+    assert not list(store.chunks.glob(".*.tmp"))

@@ -100,7 +100,12 @@ class CampaignStore:
 
     # -- chunks ---------------------------------------------------------------------------
     def finished_chunks(self, manifest: dict, expected_rows) -> dict:
-        """Chunks whole on disk: {k: entry}; temporary leftovers removed, bad files dropped."""
+        """Chunks whole on disk: {k: entry}; temporary leftovers removed, bad files dropped.
+
+        A chunk counts when it reads as Parquet with the expected number of rows and, if the
+        manifest lists it, has the checksum recorded there (a chunk renamed into place just
+        before a kill is not listed yet and is adopted).
+        """
         import pyarrow.parquet as pq
 
         for tmp in [*self.chunks.glob(".*.tmp"), *self.root.glob(".*.tmp")]:
@@ -116,8 +121,12 @@ class CampaignStore:
             if rows != expected_rows(k):
                 path.unlink(missing_ok=True)
                 continue
-            entry = manifest["chunks"].get(str(k)) or {"rows": rows, "sha256": _sha(path)}
-            done[k] = entry
+            sha = _sha(path)
+            entry = manifest["chunks"].get(str(k))
+            if entry is not None and entry.get("sha256") != sha:  # not the file we wrote
+                path.unlink(missing_ok=True)
+                continue
+            done[k] = entry or {"rows": rows, "sha256": sha}
         return done
 
     def write_chunk(self, k: int, columns: dict) -> dict:
