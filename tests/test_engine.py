@@ -256,3 +256,16 @@ def test_zero_order_hold_at_the_step(paper_config, corrected_design):
                     c.disturbance)
     gap = np.max(np.abs(fast.x - cont.x))
     assert 1e-12 < gap < 1e-2  # another discretisation of the same loop (|x| ~ 1), close to it
+
+
+def test_generated_law_for_a_model_without_premises():
+    # a single-rule model (e.g. a sector model reduced to max_premises = 0) has p = 0: the
+    # generated law must still be valid code (weight 1, no grades); checked without compiling
+    from fuzzysmc.sim._codegen import _controller_source
+
+    uidx = np.zeros((1, 0), dtype=np.int64)
+    for kind, cdot in (("smc", "exact"), ("smc", "robust"), ("feedback", "none")):
+        src = _controller_source(4, 1, 1, 0, uidx, uidx.astype(bool), kind, cdot,
+                                 np.zeros(0, dtype=np.int64))
+        compile(src, "<generated>", "exec")
+        assert "w0 = 1.0" in src

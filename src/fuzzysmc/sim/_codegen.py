@@ -71,6 +71,11 @@ def law_products(A: np.ndarray, B: np.ndarray, G: np.ndarray, W: np.ndarray) -> 
     return np.ascontiguousarray(np.concatenate([Y.ravel(), YA.ravel(), YB.ravel(), MP.ravel()]))
 
 
+def _n_unique(uidx: np.ndarray) -> int:
+    """Number of distinct membership functions (0 for a model without premises)."""
+    return int(uidx.max()) + 1 if uidx.size else 0
+
+
 class _Emitter:
     def __init__(self):
         self.lines: list[str] = []
@@ -167,7 +172,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
     ``premise``: ``(code, uprem)`` for premise variables z_j = g_j(x) (sector models): each
     ``code[j]`` is pasted as scalar code and unique membership q reads ``z_{uprem[q]}``.
     """
-    U = int(uidx.max()) + 1
+    U = _n_unique(uidx)
     ukind = np.asarray(ukind)
     e = _Emitter()
     e("def _controller(x, rho, md, cf, ci, ws, h, dh, u, rhod, S):", 0)
@@ -191,7 +196,7 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
             e(f"f{i}_{j} = {grade}")
             e(f"fd{i}_{j} = {slope}")
             facs.append(f"f{i}_{j}")
-        e(f"w{i} = {' * '.join(facs)}")
+        e(f"w{i} = {' * '.join(facs) or '1.0'}")  # p = 0: a single rule, weight 1
         for j in range(p):
             others = [f"f{i}_{k}" for k in range(p) if k != j]
             e(f"dw{i}_{j} = fd{i}_{j}" + "".join(f" * {o}" for o in others))
@@ -436,7 +441,7 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
     py = getattr(plant_rhs, "py_func", plant_rhs)
     plant_mod, plant_name = py.__module__, py.__name__
     if unroll:
-        ukind = np.full(int(uidx.max()) + 1, -1) if ukind is None else np.asarray(ukind)
+        ukind = np.full(_n_unique(uidx), -1) if ukind is None else np.asarray(ukind)
         prem_key = None if premise is None else (tuple(premise[0]), np.asarray(premise[1]).tolist())
         key_src = repr((n, m, r, p, uidx.tolist(), uneg.tolist(), ukind.tolist(), kind, cdot,
                         plant_mod, plant_name, dist_struct, prem_key))
@@ -457,7 +462,7 @@ def specialised_kernel(n: int, m: int, r: int, p: int, uidx: np.ndarray, uneg: n
     template = textwrap.dedent(inspect.getsource(_kernels.run_kernel))
     if unroll:
         # the sizes as constants: every loop of the step gets a compile-time trip count
-        U = int(uidx.max()) + 1
+        U = _n_unique(uidx)
         if _SIZES not in template:  # pragma: no cover - guards an edit of the template
             raise RuntimeError("run_kernel template changed: update _codegen._SIZES")
         template = template.replace(_SIZES, f"    r, n, m = {r}, {n}, {m}\n    p = {p}\n    U = {U}\n")
