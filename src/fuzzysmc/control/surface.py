@@ -28,7 +28,7 @@ def premise_rate_matrix(model: TSModel) -> np.ndarray | None:
         if not (np.allclose(a, a[0], rtol=0, atol=1e-12) and np.all(model.B[:, k, :] == 0.0)):
             return None
         rows.append(a[0])
-    return np.array(rows)
+    return np.array(rows, dtype=float).reshape(len(rows), model.n)
 
 
 def require_premise_rates(model: TSModel, cdot: str) -> np.ndarray:
