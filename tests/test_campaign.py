@@ -310,8 +310,12 @@ def test_unreachable_scheduler_writes_nothing(tmp_path, capsys, reference_run):
 def test_noise_is_drawn_per_run(tmp_path):
     # seeded noise of [simulation.disturbance]: a fresh realisation per run, the same one for
     # the same run (the campaign's seed, not the config's noise seed, decides it)
+    # (rule-weighted sinusoids, a step and noise: the disturbance structure of
+    # test_engine.py::test_compiled_equals_reference_options, so no other kernel is compiled)
     base = BASE.replace('preset = "paper-input"',
-                        'preset = "paper-input"\nnoise = { std = 0.05, hold = 0.01 }')
+                        'preset = "paper-rulewise"\n'
+                        'steps = [{ channel = 1, time = 0.05, amplitude = 0.2 }]\n'
+                        'noise = { std = 0.05, hold = 0.01 }')
     path = write_config(tmp_path, base=base, runs=4, chunk=2, controllers='["adaptive_smc"]')
     cfg = load_config(path)
     spec = campaign_from_config(cfg)
