@@ -80,8 +80,8 @@ def test_rk4_convergence_order(paper_config, corrected_design):
     plant, spec = _smooth_loop(paper_config, corrected_design)
     base = SimulationOptions(x0=(0.3, 0.0, 0.2, 0.0), horizon=1.0, record_every=1)
     finals = {}
-    for dt in (4e-3, 2e-3, 1e-3, 2.5e-4):
-        r = simulate(plant, spec, replace(base, step=dt), Disturbance())
+    for dt in (4e-3, 2e-3, 1e-3, 2.5e-4):  # the config's disturbance, 0.1 sin t: smooth in t
+        r = simulate(plant, spec, replace(base, step=dt), paper_config.disturbance)
         finals[dt] = r.x[-1]
     errs = [np.linalg.norm(finals[dt] - finals[2.5e-4]) for dt in (4e-3, 2e-3, 1e-3)]
     slope = np.polyfit(np.log([4e-3, 2e-3, 1e-3]), np.log(errs), 1)[0]
@@ -97,15 +97,17 @@ def test_agrees_with_solve_ivp_on_smooth_variant(paper_config, corrected_design)
     plant, spec = _smooth_loop(paper_config, corrected_design)
     law = AdaptiveSMCLaw(spec.model, spec.G, spec.W, spec.options, premise_rate_matrix(spec.model))
 
+    dist = paper_config.disturbance  # d(t) = 0.1 sin t with u
+
     def f(t, y):
         out = law.evaluate(t, y[:4], y[4:])
-        return np.concatenate([plant.f(t, y[:4], out.u, [0.0]), out.rho_dot])
+        d = dist.evaluate(t, out.h, 1, np.zeros(1))
+        return np.concatenate([plant.f(t, y[:4], out.u, d), out.rho_dot])
 
     x0 = np.array([0.3, 0.0, 0.2, 0.0])
     sol = solve_ivp(f, (0, 1.0), np.concatenate([x0, [0, 0]]), rtol=1e-10, atol=1e-12,
                     method="DOP853")
-    r = simulate(plant, spec, SimulationOptions(x0=tuple(x0), horizon=1.0, step=1e-3),
-                 Disturbance())
+    r = simulate(plant, spec, SimulationOptions(x0=tuple(x0), horizon=1.0, step=1e-3), dist)
     assert np.max(np.abs(r.x[-1] - sol.y[:4, -1])) < 1e-8
 
 
@@ -188,7 +190,11 @@ def test_m2_reaches_surface_in_both_components():
     assert res.certified
     spec = smc_controller(model, res, ControllerOptions(epsilon=0.5, gamma0=0.5, gamma1=0.5))
     sim = SimulationOptions(x0=(0.5, -0.3, 0.2), step=1e-4, horizon=8.0, reaching_band=1e-2)
-    r = simulate(None, spec, sim, Disturbance(np.array([[0, -1, 0.05, 1.0, 0.0]])))
+    # a matched disturbance in channel 1; channel 2's entry has amplitude 0 so the structure is
+    # the random m = 2 test's above (no other kernel to compile). With 0.05 in channel 2 this
+    # random loop drives C(h) B(h) towards singular near t = 0.63 s (the NumPy reference too).
+    dist = Disturbance(np.array([[0, -1, 0.05, 1.0, 0.0], [1, -1, 0.0, 1.0, 0.0]]))
+    r = simulate(None, spec, sim, dist)
     assert r.status == "completed"
     assert r.metrics["reaching_time"] is not None
     assert np.max(np.abs(r.S[-100:])) < 1e-2
@@ -220,9 +226,11 @@ def test_run_with_other_disturbance_values(paper_config, corrected_design):
     direct = simulate(c.plant, spec, sim, louder)
     via_run = run(loop, dist=prepare(c.plant, spec, sim, louder).dist)
     assert np.array_equal(direct.x, via_run.x)
-    other = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0]]))  # rule-weighted: another structure
+    # rule-weighted: another structure (the tuple built by hand: preparing it would compile a
+    # kernel for that structure)
+    other = (np.array([[0, 0, 0.1, 1.0, 0.0]]), np.zeros((0, 3)), np.zeros(1), 0.01, 0, True)
     with pytest.raises(SimulationError, match="structure"):
-        run(loop, dist=prepare(c.plant, spec, sim, other).dist)
+        run(loop, dist=other)
 
 
 def test_generic_kernel_large_structure_equals_reference():
