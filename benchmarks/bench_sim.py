@@ -64,7 +64,6 @@ def main() -> None:
     # the same loop with the plant given as equations (issue «general»: within 1.5x)
     eq_cfg = load_config(EQ_CONFIG)
     eq_ns, _, _ = _engine_ns(eq_cfg, res, args.repeats)
-    builtin_ns, _, _ = _engine_ns(cfg, res, args.repeats)
     # the law held over each step (sample_period = step): one law evaluation per step, not four
     zoh_ns, _, _ = _engine_ns(cfg, res, args.repeats,
                               replace(cfg.controller, sample_period=cfg.simulation.step))
@@ -76,9 +75,9 @@ def main() -> None:
         "first_call_s": first,
         "first_call_minus_run_s": first - median_run,
         "equations_plant_ns_per_step": eq_ns,
-        "equations_over_builtin": eq_ns / builtin_ns,
+        "equations_over_builtin": eq_ns / engine,
         "engine_zoh_ns_per_step": zoh_ns,
-        "zoh_over_continuous": zoh_ns / builtin_ns,
+        "zoh_over_continuous": zoh_ns / engine,
     }
     print(json.dumps(out) if args.json else "\n".join(f"{k}: {v:.4g}" for k, v in out.items()))
 

@@ -20,7 +20,7 @@ premise; the modelling error is then measured on samples and reported.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
@@ -131,6 +131,8 @@ class SectorModel:
         Premises removed by the reduction, frozen at their ``value``.
     check : SectorCheck
         Inside the region, measured at construction.
+    candidates : int
+        Number of SDC entries that depend on x (before grouping and reduction).
     """
 
     model: TSModel
@@ -138,7 +140,7 @@ class SectorModel:
     premises: tuple[SectorPremise, ...]
     fixed: tuple[SectorPremise, ...]
     check: SectorCheck
-    candidates: int = field(default=0)
+    candidates: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready description: region, premises, fixed ones and the check."""
@@ -226,7 +228,7 @@ def sector_model(plant: Plant, region: dict, *, max_premises: int | None = None,
     for g, members in enumerate(groups):
         lead = members[0][0]
         expr = candidates[lead][3]
-        lo, hi = _bounds(funcs[lead], values[lead], pts, box, X)
+        lo, hi = _bounds(funcs[lead], values[lead], pts, box)
         entries = tuple((*candidates[idx][:3], a, b) for idx, a, b, _ in members)
         approx = tuple(f"{candidates[idx][0]}[{candidates[idx][1]},{candidates[idx][2]}]"
                        for idx, _, _, res in members if res > EXACT_MERGE_TOL)
@@ -331,8 +333,9 @@ def _affine_fit(z: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
     return float(a), float(b), res
 
 
-def _bounds(fn, v: np.ndarray, pts: np.ndarray, box: dict, X) -> tuple[float, float]:
-    """min and max of g on the box: the sampled extremes refined by L-BFGS-B, widened by 1e-9."""
+def _bounds(fn, v: np.ndarray, pts: np.ndarray, box: dict) -> tuple[float, float]:
+    """min and max of g on the box: the sampled extremes refined by L-BFGS-B, each widened by
+    1e-9 max(hi - lo, |lo|, |hi|)."""
     from scipy.optimize import minimize
 
     dims = sorted(box)

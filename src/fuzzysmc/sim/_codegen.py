@@ -243,7 +243,6 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
     for b in range(n):
         rhs = [_sum([f"Bh{k}_{a} * W[{k}, {b}]" for k in range(n)]) for a in range(m)]
         _solve_lines(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)])
-    e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
     for a in range(n):
         e(f"Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])}")
     for a in range(m):
@@ -252,17 +251,9 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
         e(f"v{a} = {_sum([f'C{a}_{b} * Ax{b}' for b in range(n)])}")
         for b in range(m):
             e(f"CB{a}{b} = {_sum([f'C{a}_{k} * Bh{k}_{b}' for k in range(n)])}")
-    e(f"Sn = np.sqrt({_sum([f'S{a} * S{a}' for a in range(m)])})")
-    if m == 1:
-        e("cbn = abs(CB00)")
-    else:
-        e("cbn = 0.5 * (math.hypot(CB00 + CB11, CB10 - CB01) + math.hypot(CB00 - CB11, CB01 + CB10))")
-    e("phi = cbn * (rho[0] + rho[1] * xn) + cf[2]")
+    _gain_lines(e, n, m)
     if cdot != "none":
-        for j in range(p):
-            e(f"zd{j} = {_sum([f'Z[{j}, {b}] * x[{b}]' for b in range(n)])}")
-        for i in range(r):
-            e(f"hd{i} = {_sum([f'dh{i}_{j} * zd{j}' for j in range(p)])}")
+        _premise_rate_lines(e, n, r, p)
     if cdot == "exact":
         for a in range(n):
             for b in range(m):
@@ -294,6 +285,25 @@ def _controller_source(n, m, r, p, uidx, uneg, kind, cdot, ukind, premise=None) 
         e(f"phi += np.sqrt(nn2) * np.sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn")
     _switch_and_adapt_lines(e, m)
     return "\n".join(e.lines) + "\n"
+
+
+def _gain_lines(e: _Emitter, n: int, m: int) -> None:
+    """||x||, ||S||, ||C B|| (spectral; closed form for m = 2) and the gain phi of law (21)."""
+    e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
+    e(f"Sn = np.sqrt({_sum([f'S{a} * S{a}' for a in range(m)])})")
+    if m == 1:
+        e("cbn = abs(CB00)")
+    else:
+        e("cbn = 0.5 * (math.hypot(CB00 + CB11, CB10 - CB01) + math.hypot(CB00 - CB11, CB01 + CB10))")
+    e("phi = cbn * (rho[0] + rho[1] * xn) + cf[2]")
+
+
+def _premise_rate_lines(e: _Emitter, n: int, r: int, p: int) -> None:
+    """z' = Z x and h_i' = sum_j (dh_i/dz_j) z_j' (the C'x term of (24)-(25))."""
+    for j in range(p):
+        e(f"zd{j} = {_sum([f'Z[{j}, {b}] * x[{b}]' for b in range(n)])}")
+    for i in range(r):
+        e(f"hd{i} = {_sum([f'dh{i}_{j} * zd{j}' for j in range(p)])}")
 
 
 def _products_law_lines(e: _Emitter, n: int, m: int, r: int, p: int, cdot: str) -> None:
@@ -331,19 +341,10 @@ def _products_law_lines(e: _Emitter, n: int, m: int, r: int, p: int, cdot: str) 
         _solve_lines(e, m, "M", [f"YB{a}{c}" for a in range(m)], [f"CB{a}{c}" for a in range(m)])
     for a in range(m):
         e(f"S[{a}] = S{a}")
-    e(f"xn = np.sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])})")
-    e(f"Sn = np.sqrt({_sum([f'S{a} * S{a}' for a in range(m)])})")
-    if m == 1:
-        e("cbn = abs(CB00)")
-    else:
-        e("cbn = 0.5 * (math.hypot(CB00 + CB11, CB10 - CB01) + math.hypot(CB00 - CB11, CB01 + CB10))")
-    e("phi = cbn * (rho[0] + rho[1] * xn) + cf[2]")
+    _gain_lines(e, n, m)
     if cdot == "exact":
         # C'x = M^-1 (B'^T W x - M' S), B' = sum h_i' B_i, M' = sum (h_i' h_j + h_i h_j') MP_ij
-        for j in range(p):
-            e(f"zd{j} = {_sum([f'Z[{j}, {b}] * x[{b}]' for b in range(n)])}")
-        for i in range(r):
-            e(f"hd{i} = {_sum([f'dh{i}_{j} * zd{j}' for j in range(p)])}")
+        _premise_rate_lines(e, n, r, p)
         for i in range(r):
             for j in range(r):
                 e(f"hh{i}_{j} = hd{i} * h{j} + h{i} * hd{j}")

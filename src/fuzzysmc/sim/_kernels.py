@@ -136,6 +136,17 @@ def _switch(s, kind, width):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
+def _blend(h, T, out):  # pragma: no cover - compiled
+    """out = sum_i h_i T_i for T of shape (r, a, b): A(h), B(h) of (2), and B' = sum h_i' B_i."""
+    for a in range(T.shape[1]):
+        for b in range(T.shape[2]):
+            acc = 0.0
+            for i in range(T.shape[0]):
+                acc += h[i] * T[i, a, b]
+            out[a, b] = acc
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _smc_law(x, rho, A, B, G, W, Z, cf, ci, ws, h, dh, u, rhod, S):  # pragma: no cover - compiled
     """Law (21) with adaptive laws (22) for the generic kernel; returns (status, saturated)."""
     gv, gd, w, dw, Ah, Bh, GB, M, Y, C, CB, LU, piv, Ax, Wx, vm, qm, zd, hd, dB, dM, T = ws
@@ -144,17 +155,8 @@ def _smc_law(x, rho, A, B, G, W, Z, cf, ci, ws, h, dh, u, rhod, S):  # pragma: n
     umax = cf[7]
     st = 0
     # blended A(h), B(h)
-    for a in range(n):
-        for b in range(n):
-            acc = 0.0
-            for i in range(r):
-                acc += h[i] * A[i, a, b]
-            Ah[a, b] = acc
-        for b in range(m):
-            acc = 0.0
-            for i in range(r):
-                acc += h[i] * B[i, a, b]
-            Bh[a, b] = acc
+    _blend(h, A, Ah)
+    _blend(h, B, Bh)
     # GB = G B(h); M = B^T G B; Y = B^T W; C = M^-1 Y
     for a in range(n):
         for b in range(m):
@@ -224,12 +226,7 @@ def _smc_law(x, rho, A, B, G, W, Z, cf, ci, ws, h, dh, u, rhod, S):  # pragma: n
             hd[i] = acc
             hn2 += acc * acc
         if cmode == 0:
-            for a in range(n):
-                for b in range(m):
-                    acc = 0.0
-                    for i in range(r):
-                        acc += hd[i] * B[i, a, b]
-                    dB[a, b] = acc
+            _blend(hd, B, dB)
             for a in range(m):
                 for b in range(m):
                     acc = 0.0

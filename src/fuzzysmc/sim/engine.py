@@ -19,7 +19,7 @@ from ..fuzzy._compiled import encode_unique
 from ..fuzzy.model import TSModel
 from ..plants.base import Plant
 from ..plants.ts_plant import TSPlant
-from ._codegen import can_specialise, law_products, specialised_kernel
+from ._codegen import can_specialise, law_products, specialised_kernel, uses_products
 from ._kernels import STATUS
 from .disturbance import Disturbance
 from .metrics import metrics_from_kernel
@@ -162,15 +162,6 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
                    opt.leakage, opt.rho_max, opt.umax], dtype=float)
     ci = np.array([0 if is_smc else 1, CDOT_MODES.index(opt.cdot), SWITCHING.index(opt.switching)],
                   dtype=np.int64)
-    arrays = (
-        np.ascontiguousarray(model.A), np.ascontiguousarray(model.B),
-        np.ascontiguousarray(controller.G, dtype=float),
-        np.ascontiguousarray(controller.W, dtype=float), np.ascontiguousarray(Z, dtype=float),
-        np.ascontiguousarray(controller.K, dtype=float),
-        law_products(model.A, model.B, np.asarray(controller.G, float),
-                     np.asarray(controller.W, float)),
-        *grades.arrays(),
-    )
     kind = "smc" if is_smc else "feedback"
     unroll = specialise and can_specialise(model.n, model.m, model.r, model.p)
     premise = None
@@ -186,6 +177,17 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
                               "evaluate", key="simulation.disturbance")
         unroll = True
         premise = (model.premise_map.code, grades.uprem)
+    # the rule-pair products only when the generated law uses them (see _codegen.uses_products)
+    products = (law_products(model.A, model.B, np.asarray(controller.G, float),
+                             np.asarray(controller.W, float))
+                if unroll and uses_products(model.n, model.m, model.r, kind, opt.cdot)
+                else np.zeros(0))
+    arrays = (
+        np.ascontiguousarray(model.A), np.ascontiguousarray(model.B),
+        np.ascontiguousarray(controller.G, dtype=float),
+        np.ascontiguousarray(controller.W, dtype=float), np.ascontiguousarray(Z, dtype=float),
+        np.ascontiguousarray(controller.K, dtype=float), products, *grades.arrays(),
+    )
     dist_struct = (
         tuple((int(row[0]), int(row[1])) for row in dist.sinusoids),
         tuple(int(row[0]) for row in dist.steps),
