@@ -145,3 +145,26 @@ def test_export_without_a_compiler_exits_2(tmp_path, capsys, monkeypatch):
                  str(tmp_path / "p")]) == 2
     err = capsys.readouterr().err.strip()
     assert "no C compiler" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("target", ["c", "plant-fmu"])
+@pytest.mark.parametrize("name", ["my-ctl", "1abc", "../escape", ""])
+def test_a_name_that_is_not_a_c_identifier_exits_2_and_writes_nothing(tmp_path, capsys,
+                                                                       target, name):
+    out = tmp_path / "out"
+    assert main(["export", str(PAPER_TOML), "--target", target, "--out", str(out), "--period",
+                 "1e-3", "--name", name]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fuzzysmc: error: --name: expected a C identifier")
+    assert len(err.splitlines()) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("period", ["0", "-1", "nan", "inf"])
+def test_a_period_that_is_not_finite_and_positive_exits_2(tmp_path, capsys, period):
+    out = tmp_path / "out"
+    assert main(["export", str(PAPER_TOML), "--target", "c", "--out", str(out),
+                 f"--period={period}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--period" in err and len(err.splitlines()) == 1
+    assert not out.exists()

@@ -94,8 +94,9 @@ def _build_parser() -> argparse.ArgumentParser:
     x.add_argument("--period", metavar="T", type=float,
                    help="controller period in s (default: [controller] sample_period)")
     x.add_argument("--precision", choices=("double", "float"), default="double")
-    x.add_argument("--name", metavar="PREFIX", default="fuzzysmc_ctl",
-                   help="C identifier prefix of the exported symbols and files")
+    x.add_argument("--name", metavar="PREFIX",
+                   help="C identifier prefix of the exported symbols and files (default: "
+                   "fuzzysmc_ctl, or fuzzysmc_plant for plant-fmu)")
     _allow(x)
 
     for name, help_text, default in (
@@ -544,10 +545,13 @@ def _cmd_export(args) -> int:
     from . import __version__
     from ._io import write_bytes_atomic, write_text_atomic
     from .config import load_config
-    from .deploy import controller_c, controller_fmu, plant_fmu
+    from .deploy import check_identifier, controller_c, controller_fmu, plant_fmu
     from .design import DesignResult, design_surface
 
     cfg = load_config(args.config)
+    if args.name is None:
+        args.name = "fuzzysmc_plant" if args.target == "plant-fmu" else "fuzzysmc_ctl"
+    check_identifier(args.name)  # before anything is written: it names the files too
     if args.target == "plant-fmu":
         from .plants import TSPlant
 
@@ -558,7 +562,7 @@ def _cmd_export(args) -> int:
         print(f"wrote {Path(args.out) / (args.name + '.fmu')} (FMI 2.0 model exchange)")
         return 0
     period = args.period if args.period is not None else cfg.controller.sample_period
-    if not period or period <= 0:
+    if args.period is None and not period:  # a bad --period is refused by controller_c
         raise ConfigError("the controller is continuous (sample_period = 0): give --period T "
                           "or set [controller] sample_period", file=cfg.path,
                           key="controller.sample_period")

@@ -22,8 +22,8 @@ from ..fuzzy._membership import C_SIGMOID
 from ..sim._cgen import IN_FIELDS, LINALG, PRELUDE, LoopSpec, law_c, struct_c
 from ..sim._engine import ControllerSpec, law_data
 
-__all__ = ["ControllerC", "controller_c", "load_controller", "cdef", "LAW_FIELDS", "PRECISIONS",
-           "TUNABLE"]
+__all__ = ["ControllerC", "controller_c", "check_identifier", "load_controller", "cdef",
+           "LAW_FIELDS", "PRECISIONS", "TUNABLE"]
 
 PRECISIONS = ("double", "float")
 #: the fields of the engine's fz_in that the law reads (the exported struct)
@@ -47,6 +47,9 @@ class ControllerC:
     period : float
         The sample period T (s).
     precision : {"double", "float"}
+    defaults : dict
+        The run-time parameters as ``<prefix>_init`` sets them: ``gamma0``, ``gamma1``,
+        ``epsilon``, ``rho0_init``, ``rho1_init``.
     """
 
     prefix: str
@@ -57,6 +60,15 @@ class ControllerC:
     r: int
     period: float
     precision: str
+    defaults: dict
+
+
+def check_identifier(name: str, *, what: str = "prefix") -> str:
+    """``name`` if it is a C identifier (also a safe file name), else an InputError."""
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", str(name)):
+        raise InputError(f"expected a C identifier (letters, digits, _; not starting with a "
+                         f"digit; at most 41 characters), got {name!r}", name=what)
+    return name
 
 
 def _num(v: float) -> str:
@@ -88,13 +100,12 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
     provenance : str
         Lines for the header comment (the design file, its certificate).
     """
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", prefix):
-        raise InputError(f"expected a C identifier, got {prefix!r}", name="prefix")
+    check_identifier(prefix)
     if precision not in PRECISIONS:
         raise InputError(f"expected one of {', '.join(PRECISIONS)}, got {precision!r}",
                          name="precision")
-    if not float(period) > 0:
-        raise InputError(f"expected a period > 0, got {period!r}", name="period")
+    if not (np.isfinite(float(period)) and float(period) > 0):
+        raise InputError(f"expected a finite period > 0 (s), got {period!r}", name="period")
     model, opt = spec.model, spec.options
     loop = LoopSpec(n=model.n, m=model.m, r=model.r, p=model.p,
                     controller="smc" if spec.kind == "smc" else "feedback",
@@ -170,7 +181,11 @@ int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
     return st;
 }}
 """
-    return ControllerC(P, header, source, model.n, model.m, model.r, float(period), precision)
+    defaults = {"gamma0": float(scalars["gamma0"]), "gamma1": float(scalars["gamma1"]),
+                "epsilon": float(scalars["epsilon"]), "rho0_init": float(opt.rho0[0]),
+                "rho1_init": float(opt.rho0[1])}
+    return ControllerC(P, header, source, model.n, model.m, model.r, float(period), precision,
+                       defaults)
 
 
 def cdef(c: ControllerC) -> str:

@@ -28,7 +28,7 @@ from ..errors import InputError, SimulationError
 from ..plants import Plant
 from ..sim._cbuild import FLAGS, NoCompilerError, find_compiler
 from ..sim._cgen import PRELUDE
-from ._c import ControllerC
+from ._c import ControllerC, check_identifier
 
 __all__ = ["controller_fmu", "plant_fmu", "FmuVariable", "fmi_headers"]
 
@@ -335,7 +335,7 @@ def controller_fmu(c: ControllerC, *, state_names, input_names) -> bytes:
                   for a in range(m)]
     variables += [FmuVariable("rho0_hat", "output", "discrete", "adaptive gain rho0"),
                   FmuVariable("rho1_hat", "output", "discrete", "adaptive gain rho1")]
-    defaults = _controller_defaults(c)
+    defaults = c.defaults
     variables += [FmuVariable(k, "parameter", "fixed", d, defaults[k]) for k, d in (
         ("gamma0", "adaptation rate of rho0 (22)"), ("gamma1", "adaptation rate of rho1 (22)"),
         ("epsilon", "epsilon of (22)"), ("rho0_init", "initial rho0"),
@@ -406,23 +406,11 @@ static int fmu_dostep(fmu_inst *m)
     return _build(P, xml, source, {f"{P}.h": c.header, f"{P}.c": c.source})
 
 
-def _controller_defaults(c: ControllerC) -> dict:
-    import re
-
-    out = {}
-    for key, pat in (("gamma0", r"s->par\.gamma0 = ([^;]+);"),
-                     ("gamma1", r"s->par\.gamma1 = ([^;]+);"),
-                     ("epsilon", r"s->par\.epsilon = ([^;]+);"),
-                     ("rho0_init", r"s->par\.rho0\[0\] = ([^;]+);"),
-                     ("rho1_init", r"s->par\.rho0\[1\] = ([^;]+);")):
-        out[key] = float(re.search(pat, c.source).group(1))
-    return out
-
-
 def plant_fmu(plant: Plant, *, model_id: str = "fuzzysmc_plant", x0=None) -> bytes:
     """The plant as an FMI 2.0 model-exchange FMU (module docstring); the .fmu's bytes."""
     import numpy as np
 
+    check_identifier(model_id)
     n, m = plant.n, plant.m
     x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
     pnames = plant.param_names()
