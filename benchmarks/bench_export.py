@@ -11,7 +11,10 @@ For the paper's design (examples/paper.toml, sampled at T = 1 ms), the exported 
 
 and, for comparison, the engine: its ns per integration step of the paper loop (continuous
 law: four law evaluations and four plant evaluations per RK4 step) and of the sampled-data
-loop (one law evaluation per 10 steps), from ``simulate`` with 1e5 steps.
+loop (one law evaluation per 10 steps), from ``simulate`` with 1e5 steps. The two loops
+differ only by 3.9 law evaluations per integration step (4 against 0.1), which gives the
+engine's cost per law evaluation, (continuous - sampled) / 3.9, to compare with the exported
+controller's step (the same C law plus the gain update).
 """
 
 from __future__ import annotations
@@ -114,6 +117,9 @@ def main() -> None:
               "exported_from_python_ns_per_step": statistics.median(py_ns),
               "engine_continuous_ns_per_integration_step": statistics.median(eng["continuous"]),
               "engine_sampled_ns_per_integration_step": statistics.median(eng["sampled"])}
+    result["engine_ns_per_law_evaluation"] = (
+        result["engine_continuous_ns_per_integration_step"]
+        - result["engine_sampled_ns_per_integration_step"]) / 3.9
     if args.json:
         print(json.dumps(result, indent=2))
         return
@@ -126,6 +132,8 @@ def main() -> None:
           "(4 law + 4 plant evaluations)")
     print(f"engine, sampled loop (T = 10 dt): "
           f"{result['engine_sampled_ns_per_integration_step']:8.1f} ns per integration step")
+    print(f"engine, one law evaluation:       {result['engine_ns_per_law_evaluation']:8.1f} ns "
+          "((continuous - sampled) / 3.9)")
 
 
 if __name__ == "__main__":

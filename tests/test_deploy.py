@@ -12,6 +12,7 @@ from conftest import PAPER_TOML, ROOT
 from fuzzysmc import design_surface, load_config, simulate, smc_controller
 from fuzzysmc.cli import main
 from fuzzysmc.deploy import PlantStepper, controller_c, load_controller
+from fuzzysmc.errors import InputError
 from fuzzysmc.sim._cbuild import find_compiler
 
 MAGLEV = ROOT / "examples" / "maglev.toml"
@@ -91,9 +92,11 @@ def test_the_exported_files_are_warning_free_c99(tmp_path):
         driver.write_text('#include "pctl.h"\nint main(void) { pctl_state s; pctl_init(&s); '
                           'pctl_real x[4] = {1.0, 0.0, 0.5, 0.0}, u[1]; '
                           'return pctl_step(&s, x, u); }\n')
-        proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2",
-                               "-o", str(out / "a.out"), str(out / "pctl.c"), str(driver),
-                               "-lm"], capture_output=True, text=True)
+            # float: no expression promoted to double (an FPU without double precision)
+        extra = ["-Wdouble-promotion"] if precision == "float" else []
+        proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic-errors",
+                               "-O2", *extra, "-o", str(out / "a.out"), str(out / "pctl.c"),
+                               str(driver), "-lm"], capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
         assert subprocess.run([str(out / "a.out")]).returncode == 0
         assert "malloc" not in (out / "pctl.c").read_text()
@@ -122,6 +125,14 @@ def test_fmus_validate_and_reproduce_the_engine_under_fmpy(path, tmp_path):
     # the plant FMU computes with the engine's C and the master with the engine's RK4 stages
     assert np.max(np.abs(loop["x"] - engine.x)) <= 1e-9
     assert np.max(np.abs(loop["u"] - engine.u)) <= 1e-9
+    # bad arguments of the FMPy loop are input errors, not tracebacks from inside FMPy
+    kw = {"period": PERIOD, "step": cfg.simulation.step, "horizon": 0.01}
+    for args, kwargs, match in (((plant, ctl), kw, "co-simulation"),
+                                ((ctl, plant), {**kw, "step": 3e-4}, "whole number"),
+                                ((ctl, plant), {**kw, "step": 0.0}, "finite value > 0"),
+                                ((ctl, plant), {**kw, "horizon": -1.0}, "finite value >= 0")):
+        with pytest.raises(InputError, match=match):
+            fmu_closed_loop(*args, **kwargs)
 
 
 def test_export_needs_a_period_and_refuses_uncertified_designs(tmp_path, capsys):
@@ -148,15 +159,15 @@ def test_export_without_a_compiler_exits_2(tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.parametrize("target", ["c", "plant-fmu"])
-@pytest.mark.parametrize("name", ["my-ctl", "1abc", "../escape", ""])
+@pytest.mark.parametrize("name", ["my-ctl", "1abc", "../escape", "", "fz", "FZ_x"])
 def test_a_name_that_is_not_a_c_identifier_exits_2_and_writes_nothing(tmp_path, capsys,
                                                                        target, name):
     out = tmp_path / "out"
     assert main(["export", str(PAPER_TOML), "--target", target, "--out", str(out), "--period",
                  "1e-3", "--name", name]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("fuzzysmc: error: --name: expected a C identifier")
-    assert len(err.splitlines()) == 1
+    assert err.startswith("fuzzysmc: error: --name: ") and len(err.splitlines()) == 1
+    assert "C identifier" in err or "generated code's own" in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
@@ -168,3 +179,62 @@ def test_a_period_that_is_not_finite_and_positive_exits_2(tmp_path, capsys, peri
     err = capsys.readouterr().err.strip()
     assert "--period" in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_a_non_finite_state_is_reported_and_leaves_the_controller_untouched(precision):
+    """A sensor fault (x not finite) or a state so large that the law overflows: the step
+    returns <PREFIX>_NONFINITE, writes no u and keeps the gains; the next finite x works."""
+    cfg, spec = _setup(PAPER_TOML)
+    c = controller_c(spec, period=PERIOD, prefix="nf", precision=precision)
+    ffi, lib = load_controller(c)
+    state = ffi.new("nf_state *")
+    lib.nf_init(state)
+    u = ffi.new(f"{precision}[1]")
+    u[0] = 12.5
+    rho = (state.rho[0], state.rho[1])
+    big = 1e200 if precision == "double" else 3e38
+    for bad in ([float("inf"), 0, 0, 0], [float("nan"), 0, 0, 0], [big, big, big, big]):
+        assert lib.nf_step(state, ffi.new(f"{precision}[4]", bad), u) == 4
+        assert u[0] == 12.5 and (state.rho[0], state.rho[1]) == rho and state.status == 4
+    assert lib.nf_step(state, ffi.new(f"{precision}[4]", [0.1, 0, 0.05, 0]), u) == 0
+    assert np.isfinite(u[0]) and u[0] != 12.5
+
+
+def test_an_uncertified_export_says_so_in_the_header(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(PAPER_TOML.read_text().replace('method = "corrected"', 'method = "paper"'))
+    assert main(["export", str(bad), "--target", "c", "--out", str(tmp_path / "o"), "--period",
+                 "1e-3", "--allow-uncertified", "--name", "u"]) == 0
+    header = (tmp_path / "o" / "u.h").read_text()
+    assert "WARNING: UNCERTIFIED design (verdict infeasible)" in header
+    assert "certificate: NONE, the design is infeasible" in header
+
+
+def test_a_float_period_outside_single_precision_exits_2(tmp_path, capsys):
+    for period in ("1e-300", "1e39"):
+        assert main(["export", str(PAPER_TOML), "--target", "c", "--out", str(tmp_path / "o"),
+                     "--period", period, "--precision", "float"]) == 2
+        assert "float precision" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("flags", [["--period", "1e-3"], ["--precision", "float"],
+                                   ["--design", "d.json"], ["--allow-uncertified"]])
+def test_plant_fmu_refuses_the_controller_flags(tmp_path, capsys, flags):
+    assert main(["export", str(PAPER_TOML), "--target", "plant-fmu", "--out",
+                 str(tmp_path / "p"), *flags]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{flags[0]}: does not apply to --target plant-fmu" in err
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_refused_forced_export_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "fuzzysmc_ctl.c").write_text("mine\n")  # the user's, not fuzzysmc's
+    assert main(["export", str(PAPER_TOML), "--target", "c", "--out", str(out), "--force",
+                 "--period", "1e-3"]) == 2
+    assert "would replace fuzzysmc_ctl.c" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["fuzzysmc_ctl.c"]
+    assert (out / "fuzzysmc_ctl.c").read_text() == "mine\n"

@@ -25,7 +25,7 @@ from fuzzysmc.design import (
 )
 from fuzzysmc.design import _lmi as lmi_module
 from fuzzysmc.design._rank import polya_coefficients, verify_multiplier
-from fuzzysmc.errors import UncertifiedDesignError
+from fuzzysmc.errors import InputError, UncertifiedDesignError
 from fuzzysmc.sim import smc_controller
 from systems import (
     RANK_KINDS,
@@ -323,7 +323,44 @@ def test_loaded_design_is_rechecked(tmp_path, corrected_design):
     f = tmp_path / "d.json"
     corrected_design.save(f)
     data = json.loads(f.read_text())
-    data["X"] = (-np.array(data["X"])).tolist()  # tampered: X < 0, still claims certified
+    X = -np.array(data["X"])  # tampered: X < 0 with its surface, still claims certified
+    data["X"] = X.tolist()
+    data["P"] = data["G"] = data["W"] = np.linalg.inv(X).tolist()
     f.write_text(json.dumps(data))
     back = DesignResult.load(f)
     assert back.verdict == "uncertified" and "recheck" in back.message
+
+
+@pytest.mark.parametrize("entry", ["G", "W", "P"])
+def test_a_saved_surface_that_is_not_the_one_x_gives_is_refused(tmp_path, corrected_design,
+                                                                entry, capsys):
+    """The certificate proves X; the surface C(h) uses G and W, functions of X. A file whose
+    G or W was edited (signs of the off-diagonal entries flipped: a surface on which the paper's
+    loop diverges) must not pass as certified."""
+    f = tmp_path / "d.json"
+    corrected_design.save(f)
+    data = json.loads(f.read_text())
+    M = np.array(data[entry])
+    M[0, 1], M[1, 0] = -M[0, 1], -M[1, 0]
+    data[entry] = M.tolist()
+    f.write_text(json.dumps(data))
+    with pytest.raises(InputError, match="not the one the design's X gives") as exc:
+        DesignResult.load(f)
+    assert exc.value.name == entry and exc.value.file == str(f)
+    assert main(["export", str(PAPER_TOML), "--target", "c", "--out", str(tmp_path / "o"),
+                 "--period", "1e-3", "--design", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(f) in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_membership_shape_certificate_is_refused_for_other_memberships(paper_config):
+    """A +shape certificate holds on the grades the design's model takes; the same A_i, B_i
+    with a wider region (other grade bounds) is not covered by it."""
+    model = paper_config.model
+    res = design_surface(model, replace(paper_config.design, relaxation="tanaka-wang+shape"))
+    assert res.certified and res.extra["shape"]
+    smc_controller(model, res, paper_config.controller)  # its own model: accepted
+    wider = replace(model, region=((0, -1.5, 1.5),))  # the paper's is +-pi/3
+    with pytest.raises(InputError, match="holds on the grades of other memberships"):
+        smc_controller(wider, res, paper_config.controller)

@@ -102,6 +102,10 @@ def cache_dir(sub: str) -> Path:
     return path
 
 
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 class OutputFolder:
     """An output folder under the policy of the module docstring (a context manager).
 
@@ -168,8 +172,9 @@ class OutputFolder:
             except (OSError, ValueError, KeyError, TypeError):
                 raise self._fail(f"its {OWNER_FILE} is unreadable; choose another --out") from None
             if self.previous_kind != self.kind and not self.force:
-                raise self._fail(f"holds a fuzzysmc {self.previous_kind} output, not a "
-                                 f"{self.kind} output; choose another --out (or --force)")
+                raise self._fail(f"holds a fuzzysmc {self.previous_kind} output, not "
+                                 f"{_article(self.kind)} {self.kind} output; choose another "
+                                 "--out (or --force)")
             return
         others = sorted(p.name for p in self.path.iterdir())
         if others and not self.force:
@@ -205,6 +210,12 @@ class OutputFolder:
                              "or choose another --out")
         if path.is_dir():
             raise self._fail(f"would replace the folder {rel} with a file")
+
+    def check_writes(self, names) -> None:
+        """Check every file a command will write before it writes the first (a refusal then
+        leaves nothing behind)."""
+        for name in names:
+            self.check_write(self.path / name)
 
     def record(self, path: Path) -> None:
         rel = self._rel(path)

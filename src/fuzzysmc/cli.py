@@ -93,7 +93,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    "(default: design now)")
     x.add_argument("--period", metavar="T", type=float,
                    help="controller period in s (default: [controller] sample_period)")
-    x.add_argument("--precision", choices=("double", "float"), default="double")
+    x.add_argument("--precision", choices=("double", "float"),
+                   help="real type of the exported C (default: double)")
     x.add_argument("--name", metavar="PREFIX",
                    help="C identifier prefix of the exported symbols and files (default: "
                    "fuzzysmc_ctl, or fuzzysmc_plant for plant-fmu)")
@@ -163,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
 #: library arguments that are command-line flags
 _FLAGS = {"workers": "--workers", "threads": "--threads", "scheduler": "--scheduler",
           "design": "--design", "resume": "--resume", "out": "--out", "processes": "--processes",
-          "precision": "--precision", "period": "--period", "prefix": "--name"}
+          "precision": "--precision", "period": "--period", "prefix": "--name",
+          "allow_uncertified": "--allow-uncertified"}
 
 
 def _input_error_text(exc: InputError, args) -> str:
@@ -555,8 +557,16 @@ def _cmd_export(args) -> int:
     if args.target == "plant-fmu":
         from .plants import TSPlant
 
+        for flag, given in (("design", args.design), ("period", args.period),
+                            ("precision", args.precision),
+                            ("allow_uncertified", args.allow_uncertified or None)):
+            if given is not None:
+                raise InputError("does not apply to --target plant-fmu (the plant has no design "
+                                 "or period; its FMU exchanges doubles)", name=flag)
+
         plant = cfg.plant if cfg.plant is not None else TSPlant(cfg.model)
         with OutputFolder(args.out, "export", force=args.force) as folder:
+            folder.check_writes([f"{args.name}.fmu"])
             data = plant_fmu(plant, model_id=args.name, x0=cfg.simulation.x0)
             write_bytes_atomic(folder.path / f"{args.name}.fmu", data)
         print(f"wrote {Path(args.out) / (args.name + '.fmu')} (FMI 2.0 model exchange)")
@@ -566,10 +576,14 @@ def _cmd_export(args) -> int:
         raise ConfigError("the controller is continuous (sample_period = 0): give --period T "
                           "or set [controller] sample_period", file=cfg.path,
                           key="controller.sample_period")
+    args.precision = args.precision or "double"
     if args.target == "fmu" and args.precision != "double":
         raise InputError("an FMU exchanges doubles: export it in double precision",
                          name="precision")
+    names = ([f"{args.name}.h", f"{args.name}.c"] if args.target == "c"
+             else [f"{args.name}.fmu"])
     with OutputFolder(args.out, "export", force=args.force) as folder:
+        folder.check_writes(names)
         res = DesignResult.load(args.design) if args.design else design_surface(
             cfg.model, cfg.design)
         spec = _controller_for(cfg, res, args.allow_uncertified)
@@ -579,17 +593,16 @@ def _cmd_export(args) -> int:
             f"{args.design or '(designed at export)'}",
             f"design: {res.method} surface, {res.relaxation} relaxation, solver {res.solver}, "
             f"verdict {res.verdict.upper()}, margin t* = {res.margin!r}",
-            f"certificate: {cert.statement if cert is not None else 'none'}",
+            f"certificate: {cert.statement}" if res.certified and cert is not None else
+            f"certificate: NONE, the design is {res.verdict}: {res.message}",
             f"controller: gamma0 {cfg.controller.gamma0!r}, gamma1 {cfg.controller.gamma1!r}, "
             f"epsilon {cfg.controller.epsilon!r}, period T = {period!r} s, {args.precision}"])
         c = controller_c(spec, period=period, prefix=args.name, precision=args.precision,
                          provenance=provenance)
         if args.target == "c":
-            write_text_atomic(folder.path / f"{args.name}.h", c.header)
-            write_text_atomic(folder.path / f"{args.name}.c", c.source)
-            names = [f"{args.name}.h", f"{args.name}.c"]
+            write_text_atomic(folder.path / names[0], c.header)
+            write_text_atomic(folder.path / names[1], c.source)
         else:
-            names = [f"{args.name}.fmu"]
             write_bytes_atomic(folder.path / names[0], controller_fmu(
                 c, state_names=cfg.model.state_names, input_names=cfg.model.input_names
                 or tuple(f"u{a + 1}" for a in range(cfg.model.m))))

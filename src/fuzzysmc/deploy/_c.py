@@ -50,6 +50,8 @@ class ControllerC:
     defaults : dict
         The run-time parameters as ``<prefix>_init`` sets them: ``gamma0``, ``gamma1``,
         ``epsilon``, ``rho0_init``, ``rho1_init``.
+    verdict : str
+        The design's verdict (``certified``; anything else is written as a warning).
     """
 
     prefix: str
@@ -61,14 +63,40 @@ class ControllerC:
     period: float
     precision: str
     defaults: dict
+    verdict: str = "none"
 
 
 def check_identifier(name: str, *, what: str = "prefix") -> str:
-    """``name`` if it is a C identifier (also a safe file name), else an InputError."""
+    """``name`` if it is a C identifier (also a safe file name) that the generated code does not
+    use itself (``fz``, ``fz_*``), else an InputError."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", str(name)):
         raise InputError(f"expected a C identifier (letters, digits, _; not starting with a "
                          f"digit; at most 41 characters), got {name!r}", name=what)
+    if name.lower() == "fz" or name.lower().startswith("fz_"):
+        raise InputError(f"names fz and fz_* are the generated code's own, got {name!r}",
+                         name=what)
     return name
+
+
+def _check_period(period: float, precision: str) -> None:
+    """T finite and > 0, and a normal number of the build's precision (a float build rounds
+    1e-300 to 0 and 1e39 to inf)."""
+    if not (np.isfinite(float(period)) and float(period) > 0):
+        raise InputError(f"expected a finite period > 0 (s), got {period!r}", name="period")
+    info = np.finfo(np.float32 if precision == "float" else np.float64)
+    if not float(info.tiny) <= float(period) <= float(info.max):
+        raise InputError(f"expected a period between {info.tiny:.3g} and {info.max:.3g} s in "
+                         f"{precision} precision, got {period!r}", name="period")
+
+
+#: floating-point literals of the generated C (not parts of identifiers)
+_LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+
+
+def _single_precision(code: str) -> str:
+    """The law's C in single precision: ``double`` becomes the build's real type and every
+    literal a float literal, so no expression is promoted to double (-Wdouble-promotion)."""
+    return _LITERAL.sub(r"\1f", re.sub(r"\bdouble\b", "fz_real", code))
 
 
 def _num(v: float) -> str:
@@ -104,8 +132,7 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
     if precision not in PRECISIONS:
         raise InputError(f"expected one of {', '.join(PRECISIONS)}, got {precision!r}",
                          name="precision")
-    if not (np.isfinite(float(period)) and float(period) > 0):
-        raise InputError(f"expected a finite period > 0 (s), got {period!r}", name="period")
+    _check_period(period, precision)
     model, opt = spec.model, spec.options
     loop = LoopSpec(n=model.n, m=model.m, r=model.r, p=model.p,
                     controller="smc" if spec.kind == "smc" else "feedback",
@@ -119,8 +146,9 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
     fields = tuple(f for f in IN_FIELDS if f[0] in LAW_FIELDS)
     law = "\n".join([struct_c("fz_in", fields), C_SIGMOID, loop.grades, LINALG, law_c(loop)])
     if precision == "float":
-        law = re.sub(r"\bdouble\b", real, law)
-    header = _header(P, model.n, model.m, model.r, float(period), precision, opt, provenance)
+        law = _single_precision(law)
+    header = _header(P, model.n, model.m, model.r, float(period), precision, opt, provenance,
+                     spec.verdict)
     data = "\n".join(_array(f"FZ_{k}", v, "double" if precision == "double" else real)
                      for k, v in arrays.items())
     init = ", ".join(f"FZ_{k}" for k in arrays) + ", " + ", ".join(
@@ -165,13 +193,24 @@ int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
 {{
     fz_in D = FZ_DEFAULT;
 {tunables}
-    fz_real xs[NX], us[NU], rhod[2], rho[2], h[NR], dh[NR * NP1];
-    for (int a = 0; a < NX; a++) xs[a] = x[a];
+    fz_real xs[NX], us[NU], rhod[2], rho[2], h[NR], dh[NR * NP1], S[NU];
+    int finite = 1;
+    for (int a = 0; a < NX; a++) {{
+        xs[a] = x[a];
+        finite = finite && isfinite(xs[a]);
+    }}
+    if (!finite) return s->status = {P.upper()}_NONFINITE;  /* u not written, gains kept */
     rho[0] = s->rho[0];
     rho[1] = s->rho[1];
     int sat = 0;
-    int st = fz_law(&D, xs, rho, us, rhod, s->S, h, dh, &sat);
-    for (int a = 0; a < NU; a++) u[a] = us[a];
+    int st = fz_law(&D, xs, rho, us, rhod, S, h, dh, &sat);
+    for (int a = 0; a < NU; a++) finite = finite && isfinite(us[a]) && isfinite(S[a]);
+    finite = finite && isfinite(rhod[0]) && isfinite(rhod[1]);
+    if (st == 0 && !finite) return s->status = {P.upper()}_NONFINITE;
+    for (int a = 0; a < NU; a++) {{
+        u[a] = us[a];
+        s->S[a] = S[a];
+    }}
     for (int q = 0; q < 2; q++) {{  /* the gains at the controller's rate */
         fz_real next = rho[q] + (fz_real){_num(period)} * rhod[q];
         s->rho[q] = next > D.rho_max ? D.rho_max : next;
@@ -185,7 +224,7 @@ int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
                 "epsilon": float(scalars["epsilon"]), "rho0_init": float(opt.rho0[0]),
                 "rho1_init": float(opt.rho0[1])}
     return ControllerC(P, header, source, model.n, model.m, model.r, float(period), precision,
-                       defaults)
+                       defaults, spec.verdict)
 
 
 def cdef(c: ControllerC) -> str:
@@ -210,18 +249,23 @@ def load_controller(c: ControllerC):
     return ffi(decl), load_library(unit, what="exported controller", cdef=decl)
 
 
-def _header(P, n, m, r, period, precision, opt, provenance) -> str:
+def _header(P, n, m, r, period, precision, opt, provenance, verdict) -> str:
     real = precision
     lines = "\n".join(f" * {line}" for line in provenance.splitlines() if line.strip())
+    warning = ("" if verdict in ("certified", "none") else
+               f" *\n * WARNING: UNCERTIFIED design (verdict {verdict}): no stability proof "
+               "covers this controller.\n")
     return f"""/* {P}.h: adaptive fuzzy sliding-mode controller, generated by fuzzysmc.
- *
+{warning} *
 {lines}
  *
  * Sampled-data controller with period {period!r} s: call {P}_step once per period with the
  * measured state x[{n}]; apply u[{m}] until the next call (zero-order hold). {P}_step also
- * steps the adaptive gains rho (rho_k+1 = min(rho_k + T rho'_k, rho_max)). Returns 0, or 3
- * where the law is undefined (the grades all zero, or C(h) B(h) singular); u is then not
- * valid. No dynamic allocation, no globals written: one {P}_state per controller.
+ * steps the adaptive gains rho (rho_k+1 = min(rho_k + T rho'_k, rho_max)). Returns 0, or
+ * {P.upper()}_UNDEFINED where the law is undefined at x (the grades all zero, or C(h) B(h)
+ * singular), or {P.upper()}_NONFINITE where x or the result is not finite (a sensor fault, a
+ * state far outside the model's range); then u is not written and the gains are kept.
+ * No dynamic allocation, no globals written: one {P}_state per controller.
  * Switching: {opt.switching}; C'x term: {opt.cdot}; umax: {opt.umax!r}.
  */
 #ifndef {P.upper()}_H
@@ -231,6 +275,8 @@ def _header(P, n, m, r, period, precision, opt, provenance) -> str:
 #define {P.upper()}_NU {m}
 #define {P.upper()}_NR {r}
 #define {P.upper()}_PERIOD {period!r}
+#define {P.upper()}_UNDEFINED 3
+#define {P.upper()}_NONFINITE 4
 
 typedef {real} {P}_real;
 
@@ -244,7 +290,7 @@ typedef struct {{
     {P}_real rho[2];     /* adaptive gains rho0_hat, rho1_hat */
     {P}_real S[{m}];      /* switching function of the last step */
     int saturated;       /* the last u hit umax */
-    int status;          /* 0, or 3: law undefined */
+    int status;          /* 0, {P.upper()}_UNDEFINED or {P.upper()}_NONFINITE */
 }} {P}_state;
 
 void {P}_init({P}_state *s);

@@ -304,8 +304,9 @@ def _build(model_id: str, description_xml: str, c_source: str,
                               capture_output=True, text=True, timeout=600)
         if proc.returncode != 0:
             err = proc.stderr.strip().splitlines()
-            raise SimulationError(f"the C compiler rejected the FMU source (a bug: please "
-                                  f"report it): {err[0] if err else proc.returncode}")
+            raise SimulationError(f"the C compiler {comp[0]} failed on the FMU source (check "
+                                  f"CC; if it is a working compiler, please report a bug): "
+                                  f"{err[0] if err else f'exit {proc.returncode}'}")
         (tmp / "modelDescription.xml").write_text(description_xml)
         buf = io.BytesIO()
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
@@ -345,7 +346,9 @@ def controller_fmu(c: ControllerC, *, state_names, input_names) -> bytes:
                                                             (n + 2 * m + 2, [])]
     guid = _guid(c.source, "cs")
     xml = _model_description("cs", P, guid, variables, outputs, [], outputs,
-                             description="fuzzysmc adaptive fuzzy sliding-mode controller",
+                             description="fuzzysmc adaptive fuzzy sliding-mode controller"
+                             + ("" if c.verdict in ("certified", "none") else
+                                f" (UNCERTIFIED design: verdict {c.verdict})"),
                              step=c.period)
     vr_par = n + 2 * m + 2
     glue = f"""

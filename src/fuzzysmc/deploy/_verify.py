@@ -8,8 +8,12 @@ sampled-data loop is who evaluates the law: the exported controller.
 
 from __future__ import annotations
 
+import math
+import shutil
+
 import numpy as np
 
+from ..errors import InputError
 from ..plants import Plant
 from ..sim import Disturbance
 from ..sim._cbuild import load_library
@@ -64,7 +68,8 @@ class PlantStepper:
     def __init__(self, plant: Plant, disturbance: Disturbance | None, r: int):
         dist = disturbance or Disturbance()
         if dist.sinusoids.size and np.any(dist.sinusoids[:, 1] >= 0):
-            raise ValueError("rule-weighted disturbances need the controller's grades")
+            raise InputError("rule-weighted disturbances need the controller's grades",
+                             name="disturbance")
         src = "\n".join(["#include <math.h>", PRELUDE,
                          f"#define NX {plant.n}\n#define NU {plant.m}\n#define NR {r}\n",
                          struct_c("fz_in", _DIST_FIELDS), DISTURBANCE, plant.c_source(),
@@ -75,7 +80,8 @@ class PlantStepper:
         self.ffi = ffi(_CDEF)
         self.n, self.m = plant.n, plant.m
         if dist.noise_std > 0:
-            raise ValueError("the stepper has no noise (its realisation is the engine's)")
+            raise InputError("the stepper has no noise (its realisation is the engine's)",
+                             name="disturbance")
         self._keep = [np.ascontiguousarray(a, dtype=float) if np.size(a) else np.zeros(1)
                       for a in (dist.sinusoids, dist.steps, np.zeros(1))]
         self.D = self.ffi.new("fz_in *")
@@ -100,8 +106,6 @@ class PlantStepper:
 
 def disturbance_at(dist: Disturbance, t: float, m: int) -> np.ndarray:
     """d(t) of the sinusoids (not rule-weighted) and steps, in the engine's order of operations."""
-    import math
-
     d = [0.0] * m
     for ch, _rule, amp, om, ph in dist.sinusoids:
         d[int(ch)] += (1.0 * amp) * math.sin(om * t + ph)
@@ -116,23 +120,69 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
     """The two FMUs in closed loop under FMPy: the controller sampled every ``period`` (set x,
     read u, DoStep), the plant integrated by RK4 with ``step`` (the engine's stages, u held,
     the disturbance as an input). Returns ``{"t", "x", "u"}`` at every step."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+    hold, steps = _loop_counts(period, step, horizon)
+    dist = disturbance or Disturbance()
+    md_c = _description(controller_fmu, "controller_fmu", "coSimulation")
+    md_p = _description(plant_fmu, "plant_fmu", "modelExchange")
+    dirs = [extract(str(controller_fmu)), extract(str(plant_fmu))]
+    try:
+        ctl = FMU2Slave(guid=md_c.guid, unzipDirectory=dirs[0], instanceName="controller",
+                        modelIdentifier=md_c.coSimulation.modelIdentifier)
+        pl = FMU2Model(guid=md_p.guid, unzipDirectory=dirs[1], instanceName="plant",
+                       modelIdentifier=md_p.modelExchange.modelIdentifier)
+        return _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist)
+    finally:
+        for d in dirs:
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def _loop_counts(period: float, step: float, horizon: float) -> tuple[int, int]:
+    """(integration steps per controller period, integration steps over the horizon)."""
+    for name, v in (("period", period), ("step", step)):
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"expected a finite value > 0 (s), got {v!r}", name=name)
+    if not (math.isfinite(horizon) and horizon >= 0):
+        raise InputError(f"expected a finite value >= 0 (s), got {horizon!r}", name="horizon")
+    hold = round(period / step)
+    if hold < 1 or abs(hold * step - period) > 1e-9 * period:
+        raise InputError(f"the period {period!r} s must be a whole number of integration "
+                         f"steps of {step!r} s", name="period")
+    return hold, round(horizon / step)
+
+
+def _description(path, name: str, kind: str):
+    """The modelDescription of the FMU at ``path``, which must provide ``kind``."""
+    from fmpy import read_model_description
+
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # FMPy raises several kinds for a file that is not an FMU
+        raise InputError(f"not a readable FMU ({exc})", name=name, file=str(path)) from None
+    if getattr(md, kind) is None:
+        what = "co-simulation" if kind == "coSimulation" else "model-exchange"
+        raise InputError(f"expected an FMI 2.0 {what} FMU", name=name, file=str(path))
+    return md
+
+
+def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
     from ctypes import POINTER
 
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Real
+    from fmpy.fmi2 import fmi2Real
 
-    dist = disturbance or Disturbance()
-    md_c, md_p = read_model_description(str(controller_fmu)), read_model_description(str(plant_fmu))
-    ctl = FMU2Slave(guid=md_c.guid, unzipDirectory=extract(str(controller_fmu)),
-                    modelIdentifier=md_c.coSimulation.modelIdentifier, instanceName="controller")
-    pl = FMU2Model(guid=md_p.guid, unzipDirectory=extract(str(plant_fmu)),
-                   modelIdentifier=md_p.modelExchange.modelIdentifier, instanceName="plant")
     x_in = [v.valueReference for v in md_c.modelVariables if v.causality == "input"]
     u_out = [v.valueReference for v in md_c.modelVariables if v.causality == "output"
              and not v.name.startswith(("S_", "rho"))]
     u_in = [v.valueReference for v in md_p.modelVariables if v.causality == "input"
             and not v.name.startswith("d_")]
     d_in = [v.valueReference for v in md_p.modelVariables if v.name.startswith("d_")]
+    n = md_p.numberOfContinuousStates
+    if len(x_in) != n or len(u_out) != len(u_in):
+        raise InputError(f"the controller reads {len(x_in)} states and writes {len(u_out)} "
+                         f"inputs, the plant has {n} states and {len(u_in)} inputs",
+                         name="controller_fmu")
     for f in (ctl, pl):
         f.instantiate()
         f.setupExperiment(startTime=0.0)
@@ -140,7 +190,6 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
         f.exitInitializationMode()
     pl.newDiscreteStates()
     pl.enterContinuousTimeMode()
-    n = md_p.numberOfContinuousStates
     x = np.zeros(n)
     px = x.ctypes.data_as(POINTER(fmi2Real))
     pl.getContinuousStates(px, n)
@@ -149,8 +198,6 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
     der = np.zeros(n)
     pder = der.ctypes.data_as(POINTER(fmi2Real))
     ca, cw = (0.0, 0.5, 0.5, 1.0), (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
-    hold = int(round(period / step))
-    steps = int(round(horizon / step))
     out_t, out_x, out_u = [], [], []
     u = np.zeros(len(u_in))
     d = np.zeros(len(d_in))

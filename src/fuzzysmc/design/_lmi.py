@@ -31,7 +31,7 @@ from ._affine import Aff, Variables, bmat
 from ._certificate import certify_corrected, certify_paper
 from ._rank import RankProof, prove_full_rank
 from ._relaxations import get_relaxation
-from ._result import DesignOptions, DesignResult
+from ._result import DesignOptions, DesignResult, surface_matrices
 from ._scaling import Scaling
 from ._shape import shape_constraints
 from ._sliding import simplex_grid, sliding_spectrum
@@ -438,11 +438,10 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None) -> De
         tried.append(chosen) if chosen not in tried else None
     condition = options.objective == "condition"
     verdict = _verdict(chosen, options, condition)
-    X, F, P = chosen.X, chosen.F, None
+    X, F = chosen.X, chosen.F
     if X is None:
-        X, F, P = np.eye(n), np.zeros((model.r, model.m, n)), np.eye(n)
-    else:
-        P = np.linalg.inv(X)
+        X, F = np.eye(n), np.zeros((model.r, model.m, n))
+    P, G, W = surface_matrices("corrected", X)
     margin = chosen.margin
     if condition:
         extra["kappa"] = chosen.margin
@@ -473,7 +472,7 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None) -> De
         method="corrected", objective=options.objective, relaxation=chosen.relaxation,
         solver=chosen.solver.lower(), status=chosen.status, verdict=verdict,
         message=_message(verdict, chosen, rank, structural), margin=margin, alpha=alpha,
-        X=X, P=P, F=F, G=P, W=P, A=A.copy(), B=B.copy(), certificate=chosen.certificate,
+        X=X, P=P, F=F, G=G, W=W, A=A.copy(), B=B.copy(), certificate=chosen.certificate,
         slacks=chosen.slacks, scaling=scaling.to_dict(),
         attempts=tuple(p.summary() for p in tried), diagnosis=tuple(diagnosis), extra=extra,
         timings=timings,
@@ -586,11 +585,7 @@ def design_paper(model: TSModel, options: DesignOptions | None = None) -> Design
     path = _Path(solver, "none", sol.status, sol.value, Q, F_s, slacks_s, cert, timings)
     verdict = _verdict(path, options, False)
     diagnosis = _hurwitz_diagnosis(A)
-    try:
-        P = np.linalg.inv(Q)
-    except np.linalg.LinAlgError:
-        P = np.eye(n)
-    G, W = P, np.eye(n)
+    P, G, W = surface_matrices("paper", Q)
     extra = {"cert_tol": options.cert_tol, "grid_resolution": options.grid_resolution,
              "sliding_proof_margin": _num(sl_sol.value)}
     if rank.proved:

@@ -24,7 +24,7 @@ from ._rank import RankProof
 from ._relaxations import RELAXATIONS
 
 __all__ = ["DesignOptions", "LMIProof", "GridDiagnostics", "Certificate", "DesignResult",
-           "METHODS", "OBJECTIVES", "VERDICTS"]
+           "METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
 
 METHODS = ("corrected", "paper")
 OBJECTIVES = ("margin", "decay", "condition")
@@ -32,6 +32,26 @@ VERDICTS = ("certified", "infeasible", "uncertified")
 
 
 SOLVERS = ("clarabel", "scs", "cvxopt", "mosek")
+
+
+def surface_matrices(method: str, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, G, W) of the sliding surface C(h) = (B(h)^T G B(h))^-1 B(h)^T W from the design's X.
+
+    Corrected method: P = G = W = X^-1 (``docs/theory.md``). Paper method, surface (7) of the
+    paper: P = G = Q^-1 and W = I (P = I when Q is singular, an infeasible design).
+
+    Parameters
+    ----------
+    method : {"corrected", "paper"}
+    X : ndarray (n, n)
+        X of the corrected method, Q of the paper's LMI (6).
+    """
+    n = X.shape[0]
+    try:
+        P = np.linalg.inv(X)
+    except np.linalg.LinAlgError:
+        P = np.eye(n)
+    return P, P, (P if method == "corrected" else np.eye(n))
 
 
 def _relaxation_names() -> tuple[str, ...]:
@@ -397,6 +417,7 @@ class DesignResult:
         except (TypeError, ValueError) as exc:
             raise InputError(f"saved design is malformed ({exc})", file=source) from None
         _check_shapes(res, source)
+        _check_surface(res, source)
         return recertify(res, claimed=d.get("verdict"))
 
     @classmethod
@@ -415,6 +436,18 @@ class DesignResult:
         if not isinstance(data, dict):
             raise InputError("expected a JSON object", file=str(path))
         return cls.from_dict(data, source=str(path))
+
+
+def _check_surface(res: DesignResult, source: str) -> None:
+    """P, G and W are functions of X (:func:`surface_matrices`); the certificate proves X, so
+    a file whose surface is not the one X gives is refused (edited or corrupted)."""
+    for name, stored, derived in zip(("P", "G", "W"), (res.P, res.G, res.W),
+                                     surface_matrices(res.method, res.X), strict=True):
+        scale = max(float(np.max(np.abs(derived))), 1.0)
+        if not np.max(np.abs(stored - derived)) <= 1e-9 * scale:
+            raise InputError(f"the surface matrix is not the one the design's "
+                             f"{'Q' if res.method == 'paper' else 'X'} gives (the file was "
+                             "edited or corrupted)", file=source, name=name)
 
 
 def _check_shapes(res: DesignResult, source: str) -> None:

@@ -16,7 +16,9 @@ import numpy as np
 
 from ..control._options import ControllerOptions
 from ..control._surface import require_premise_rates
+from ..design._relaxations import get_relaxation
 from ..design._result import DesignResult
+from ..design._shape import shape_constraints
 from ..errors import DimensionError, InputError, UncertifiedDesignError
 from ..fuzzy._cgrades import grades_c, premise_sources
 from ..fuzzy._model import TSModel
@@ -114,9 +116,27 @@ def smc_controller(model: TSModel, design: DesignResult, options: ControllerOpti
             or not np.allclose(design.B, model.B, atol=1e-9):
         raise InputError("the design was made for another model (A_i, B_i differ)",
                           name="design")
+    _check_shape_region(model, design)
     return ControllerSpec("smc", model, design.G, design.W, np.zeros((model.r, model.m, model.n)),
                           options, label or f"adaptive SMC ({design.method} surface)",
                           verdict=design.verdict)
+
+
+def _check_shape_region(model: TSModel, design: DesignResult) -> None:
+    """A membership-shape certificate holds on the grades the design's memberships take: it
+    proves nothing for a model whose proved grade bounds differ (equality is required: a
+    model with tighter bounds would be covered, but is refused too, conservatively)."""
+    stored = design.extra.get("shape") or []
+    if not stored or not get_relaxation(design.relaxation).needs_shape:
+        return
+    expected = shape_constraints(model)
+    same = len(expected) == len(stored) and all(
+        np.allclose(np.asarray(a, dtype=float), b, rtol=0.0, atol=1e-12)
+        for a, b in zip(stored, expected, strict=True))
+    if not same:
+        raise InputError(f"the design's certificate ({design.relaxation} relaxation) holds "
+                         "on the grades of other memberships: design it for this model",
+                         name="design")
 
 
 def feedback_controller(model: TSModel, K: np.ndarray, options: ControllerOptions | None = None,
