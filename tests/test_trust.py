@@ -364,3 +364,20 @@ def test_a_membership_shape_certificate_is_refused_for_other_memberships(paper_c
     wider = replace(model, region=((0, -1.5, 1.5),))  # the paper's is +-pi/3
     with pytest.raises(InputError, match="holds on the grades of other memberships"):
         smc_controller(wider, res, paper_config.controller)
+
+
+@pytest.mark.parametrize("entry, value, match", [
+    ("alpha", -1e6, "decay rate >= 0"),  # + 2 alpha X with alpha < 0 proves nothing
+    ("relaxation", "bogus", "unknown relaxation"),
+    ("scaling", {"d": "x", "tau": 1.0, "beta": 1.0}, "malformed"),
+])
+def test_a_saved_design_with_a_bad_entry_is_refused(tmp_path, corrected_design, entry, value,
+                                                     match):
+    f = tmp_path / "d.json"
+    corrected_design.save(f)
+    data = json.loads(f.read_text())
+    data[entry] = value
+    f.write_text(json.dumps(data))
+    with pytest.raises(InputError, match=match) as exc:
+        DesignResult.load(f)
+    assert exc.value.file == str(f)

@@ -418,7 +418,19 @@ class DesignResult:
             raise InputError(f"saved design is malformed ({exc})", file=source) from None
         _check_shapes(res, source)
         _check_surface(res, source)
-        return recertify(res, claimed=d.get("verdict"))
+        if not (math.isfinite(res.alpha) and res.alpha >= 0.0):
+            # the conditions with + 2 alpha X and alpha < 0 prove no stability at all
+            raise InputError(f"expected a decay rate >= 0, got {res.alpha!r}", file=source,
+                             name="alpha")
+        if res.relaxation not in RELAXATIONS and not (method == "paper"
+                                                      and res.relaxation == "none"):
+            raise InputError(f"unknown relaxation {res.relaxation!r}", file=source,
+                             name="relaxation")
+        try:
+            return recertify(res, claimed=d.get("verdict"))
+        except (KeyError, TypeError, ValueError, IndexError) as exc:  # slacks, scaling, extra
+            raise InputError(f"saved design is malformed ({type(exc).__name__}: {exc})",
+                             file=source) from None
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> DesignResult:
