@@ -133,6 +133,25 @@ def test_fmus_validate_and_reproduce_the_engine_under_fmpy(path, tmp_path):
                                 ((ctl, plant), {**kw, "horizon": -1.0}, "finite value >= 0")):
         with pytest.raises(InputError, match=match):
             fmu_closed_loop(*args, **kwargs)
+    assert loop["status"] == "completed" and loop["log"] == []
+
+
+@pytest.mark.slow
+def test_an_fmu_loop_whose_controller_discards_a_step_fails_cleanly(tmp_path):
+    """The controller FMU returns fmi2Discard where the law is undefined (here G = 0): the loop
+    reports "failed" with the time, the FMU's message is collected (never printed)."""
+    from fuzzysmc.deploy import controller_fmu, fmu_closed_loop, plant_fmu
+
+    cfg, spec = _setup(PAPER_TOML)
+    c = controller_c(replace(spec, G=np.zeros_like(spec.G)), period=PERIOD, prefix="bad")
+    (tmp_path / "c.fmu").write_bytes(controller_fmu(c, state_names=cfg.model.state_names,
+                                                    input_names=("F",)))
+    (tmp_path / "p.fmu").write_bytes(plant_fmu(cfg.plant, model_id="p", x0=cfg.simulation.x0))
+    loop = fmu_closed_loop(tmp_path / "c.fmu", tmp_path / "p.fmu", period=PERIOD,
+                           step=cfg.simulation.step, horizon=0.01)
+    assert loop["status"] == "failed" and "t = 0 s" in loop["message"]
+    assert loop["x"].shape == (0, 4)
+    assert any("discarded" in msg for _, _, msg in loop["log"])
 
 
 def test_export_needs_a_period_and_refuses_uncertified_designs(tmp_path, capsys):
@@ -159,7 +178,7 @@ def test_export_without_a_compiler_exits_2(tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.parametrize("target", ["c", "plant-fmu"])
-@pytest.mark.parametrize("name", ["my-ctl", "1abc", "../escape", "", "fz", "FZ_x"])
+@pytest.mark.parametrize("name", ["my-ctl", "1abc", "../escape", "", "fz", "FZ_x", "fmu"])
 def test_a_name_that_is_not_a_c_identifier_exits_2_and_writes_nothing(tmp_path, capsys,
                                                                        target, name):
     out = tmp_path / "out"
@@ -199,6 +218,21 @@ def test_a_non_finite_state_is_reported_and_leaves_the_controller_untouched(prec
         assert u[0] == 12.5 and (state.rho[0], state.rho[1]) == rho and state.status == 4
     assert lib.nf_step(state, ffi.new(f"{precision}[4]", [0.1, 0, 0.05, 0]), u) == 0
     assert np.isfinite(u[0]) and u[0] != 12.5
+
+
+def test_where_the_law_is_undefined_the_step_writes_nothing():
+    """G = 0 makes C(h) B(h) singular everywhere: <PREFIX>_UNDEFINED, u and S not written, the
+    gains kept (a caller that holds the previous u never applies a NaN)."""
+    cfg, spec = _setup(PAPER_TOML)
+    c = controller_c(replace(spec, G=np.zeros_like(spec.G)), period=PERIOD, prefix="ud")
+    assert "#define UD_UNDEFINED 3" in c.header
+    ffi, lib = load_controller(c)
+    state = ffi.new("ud_state *")
+    lib.ud_init(state)
+    u = ffi.new("double[1]", [12.5])
+    rho = (state.rho[0], state.rho[1])
+    assert lib.ud_step(state, ffi.new("double[4]", [0.1, 0, 0.05, 0]), u) == 3
+    assert u[0] == 12.5 and state.S[0] == 0.0 and (state.rho[0], state.rho[1]) == rho
 
 
 def test_an_uncertified_export_says_so_in_the_header(tmp_path):

@@ -370,6 +370,9 @@ def test_a_membership_shape_certificate_is_refused_for_other_memberships(paper_c
     ("alpha", -1e6, "decay rate >= 0"),  # + 2 alpha X with alpha < 0 proves nothing
     ("relaxation", "bogus", "unknown relaxation"),
     ("scaling", {"d": "x", "tau": 1.0, "beta": 1.0}, "malformed"),
+    ("slacks", None, "expected a JSON object"),
+    ("extra", [], "expected a JSON object"),
+    ("relaxation", ["tanaka-wang"], "expected a JSON string"),
 ])
 def test_a_saved_design_with_a_bad_entry_is_refused(tmp_path, corrected_design, entry, value,
                                                      match):

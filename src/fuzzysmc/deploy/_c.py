@@ -68,13 +68,13 @@ class ControllerC:
 
 def check_identifier(name: str, *, what: str = "prefix") -> str:
     """``name`` if it is a C identifier (also a safe file name) that the generated code does not
-    use itself (``fz``, ``fz_*``), else an InputError."""
+    use itself (``fz``, ``fz_*``, ``fmu``, ``fmu_*``), else an InputError."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", str(name)):
         raise InputError(f"expected a C identifier (letters, digits, _; not starting with a "
                          f"digit; at most 41 characters), got {name!r}", name=what)
-    if name.lower() == "fz" or name.lower().startswith("fz_"):
-        raise InputError(f"names fz and fz_* are the generated code's own, got {name!r}",
-                         name=what)
+    if name.lower() in ("fz", "fmu") or name.lower().startswith(("fz_", "fmu_")):
+        raise InputError(f"names fz, fz_*, fmu and fmu_* are the generated code's own, got "
+                         f"{name!r}", name=what)
     return name
 
 
@@ -206,17 +206,22 @@ int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
     int st = fz_law(&D, xs, rho, us, rhod, S, h, dh, &sat);
     for (int a = 0; a < NU; a++) finite = finite && isfinite(us[a]) && isfinite(S[a]);
     finite = finite && isfinite(rhod[0]) && isfinite(rhod[1]);
-    if (st == 0 && !finite) return s->status = {P.upper()}_NONFINITE;
+    fz_real next[2];
+    for (int q = 0; q < 2; q++) {{  /* the gains at the controller's rate */
+        next[q] = rho[q] + (fz_real){_num(period)} * rhod[q];
+        next[q] = next[q] > D.rho_max ? D.rho_max : next[q];
+        finite = finite && isfinite(next[q]);
+    }}
+    if (st == 0 && !finite) st = {P.upper()}_NONFINITE;
+    s->status = st;
+    if (st != 0) return st;  /* u not written, gains kept */
     for (int a = 0; a < NU; a++) {{
         u[a] = us[a];
         s->S[a] = S[a];
     }}
-    for (int q = 0; q < 2; q++) {{  /* the gains at the controller's rate */
-        fz_real next = rho[q] + (fz_real){_num(period)} * rhod[q];
-        s->rho[q] = next > D.rho_max ? D.rho_max : next;
-    }}
+    s->rho[0] = next[0];
+    s->rho[1] = next[1];
     s->saturated = sat;
-    s->status = st;
     return st;
 }}
 """

@@ -218,9 +218,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fmi2Error;
     }
     int st = fmu_dostep(m);
-    m->time = t + h;
     m->dirty = 1;
-    return st == 0 ? fmi2OK : fmi2Discard;
+    if (st != 0) {  /* the controller's state is kept: the step did not happen */
+        fmu_log(m, fmi2Discard, "the law is undefined or not finite at the inputs: step "
+                "discarded, the gains kept");
+        return fmi2Discard;
+    }
+    m->time = t + h;
+    return fmi2OK;
 }
 fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
@@ -390,7 +395,10 @@ static void fmu_outputs(fmu_inst *m)
 {{
     {P}_state probe = m->ctl;
     double u[{m}];
-    {P}_step(&probe, m->v, u);
+    for (int a = 0; a < {m}; a++) u[a] = m->v[{n} + a];  /* kept where the law is undefined */
+    if ({P}_step(&probe, m->v, u) != 0)
+        fmu_log(m, fmi2Warning, "the law is undefined or not finite at these inputs: the "
+                "outputs keep their previous values");
     double keep0 = m->ctl.rho[0], keep1 = m->ctl.rho[1];
     fmu_publish(m, u, &probe);
     m->v[{n + 2 * m}] = keep0;

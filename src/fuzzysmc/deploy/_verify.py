@@ -119,7 +119,16 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
                     disturbance: Disturbance | None = None) -> dict:
     """The two FMUs in closed loop under FMPy: the controller sampled every ``period`` (set x,
     read u, DoStep), the plant integrated by RK4 with ``step`` (the engine's stages, u held,
-    the disturbance as an input). Returns ``{"t", "x", "u"}`` at every step."""
+    the disturbance as an input).
+
+    Returns
+    -------
+    dict
+        ``t`` (N,), ``x`` (N, n), ``u`` (N, m) at every integration step; ``status``
+        ("completed", or "failed" when the controller discarded a step: the law undefined or
+        not finite at the sampled state, the arrays then end there); ``message``; ``log``, the
+        FMUs' log messages (collected, never printed).
+    """
     from fmpy import extract
     from fmpy.fmi2 import FMU2Model, FMU2Slave
 
@@ -127,8 +136,10 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
     dist = disturbance or Disturbance()
     md_c = _description(controller_fmu, "controller_fmu", "coSimulation")
     md_p = _description(plant_fmu, "plant_fmu", "modelExchange")
-    dirs = [extract(str(controller_fmu)), extract(str(plant_fmu))]
+    dirs = []
     try:
+        dirs.append(extract(str(controller_fmu)))
+        dirs.append(extract(str(plant_fmu)))
         ctl = FMU2Slave(guid=md_c.guid, unzipDirectory=dirs[0], instanceName="controller",
                         modelIdentifier=md_c.coSimulation.modelIdentifier)
         pl = FMU2Model(guid=md_p.guid, unzipDirectory=dirs[1], instanceName="plant",
@@ -141,9 +152,14 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
 
 def _loop_counts(period: float, step: float, horizon: float) -> tuple[int, int]:
     """(integration steps per controller period, integration steps over the horizon)."""
-    for name, v in (("period", period), ("step", step)):
-        if not (math.isfinite(v) and v > 0):
-            raise InputError(f"expected a finite value > 0 (s), got {v!r}", name=name)
+    values = {"period": period, "step": step, "horizon": horizon}
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+            raise InputError(f"expected a number (s), got {v!r}", name=name)
+    for name in ("period", "step"):
+        if not (math.isfinite(values[name]) and values[name] > 0):
+            raise InputError(f"expected a finite value > 0 (s), got {values[name]!r}",
+                             name=name)
     if not (math.isfinite(horizon) and horizon >= 0):
         raise InputError(f"expected a finite value >= 0 (s), got {horizon!r}", name="horizon")
     hold = round(period / step)
@@ -167,9 +183,32 @@ def _description(path, name: str, kind: str):
     return md
 
 
+def _collecting_callbacks(log: list):
+    """FMI 2.0 callbacks whose logger appends ``(instance, status, message)`` to ``log``."""
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+
+    def logger(env, name, status, category, message):
+        log.append(((name or b"").decode(errors="replace"), int(status),
+                    (message or b"").decode(errors="replace")))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
+
+
 def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
     from ctypes import POINTER
 
+    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Real
 
     x_in = [v.valueReference for v in md_c.modelVariables if v.causality == "input"]
@@ -183,48 +222,62 @@ def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
         raise InputError(f"the controller reads {len(x_in)} states and writes {len(u_out)} "
                          f"inputs, the plant has {n} states and {len(u_in)} inputs",
                          name="controller_fmu")
-    for f in (ctl, pl):
-        f.instantiate()
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
-        f.exitInitializationMode()
-    pl.newDiscreteStates()
-    pl.enterContinuousTimeMode()
-    x = np.zeros(n)
-    px = x.ctypes.data_as(POINTER(fmi2Real))
-    pl.getContinuousStates(px, n)
-    xs = np.zeros(n)
-    pxs = xs.ctypes.data_as(POINTER(fmi2Real))
-    der = np.zeros(n)
-    pder = der.ctypes.data_as(POINTER(fmi2Real))
-    ca, cw = (0.0, 0.5, 0.5, 1.0), (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
-    out_t, out_x, out_u = [], [], []
-    u = np.zeros(len(u_in))
-    d = np.zeros(len(d_in))
-    for k in range(steps + 1):
-        t = k * step
-        if k % hold == 0:
-            ctl.setReal(x_in, list(x))
-            u = np.array(ctl.getReal(u_out))
-            ctl.doStep(t, period)
-        out_t.append(t)
-        out_x.append(x.copy())
-        out_u.append(u.copy())
-        if k == steps:
-            break
-        kx = []
-        for s in range(4):
-            ts = t + ca[s] * step
-            xs[:] = x if s == 0 else x + ca[s] * step * kx[s - 1]
-            if s != 2:
-                d = disturbance_at(dist, ts, len(d_in))
-            pl.setTime(ts)
-            pl.setContinuousStates(pxs, n)
-            pl.setReal(u_in + d_in, list(u) + list(d))
-            pl.getDerivatives(pder, n)
-            kx.append(der.copy())
-        x[:] = x + step * (cw[0] * kx[0] + cw[1] * kx[1] + cw[2] * kx[2] + cw[3] * kx[3])
-    for f in (ctl, pl):
-        f.terminate()
-        f.freeInstance()
-    return {"t": np.array(out_t), "x": np.array(out_x), "u": np.array(out_u)}
+    log: list = []
+    callbacks = _collecting_callbacks(log)
+    live = []
+    try:
+        for f in (ctl, pl):
+            f.instantiate(callbacks=callbacks)
+            live.append(f)
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.exitInitializationMode()
+        pl.newDiscreteStates()
+        pl.enterContinuousTimeMode()
+        x = np.zeros(n)
+        pl.getContinuousStates(x.ctypes.data_as(POINTER(fmi2Real)), n)
+        xs = np.zeros(n)
+        pxs = xs.ctypes.data_as(POINTER(fmi2Real))
+        der = np.zeros(n)
+        pder = der.ctypes.data_as(POINTER(fmi2Real))
+        ca, cw = (0.0, 0.5, 0.5, 1.0), (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+        out_t, out_x, out_u = [], [], []
+        u = np.zeros(len(u_in))
+        d = np.zeros(len(d_in))
+        status, message = "completed", f"{steps} steps of {step!r} s"
+        for k in range(steps + 1):
+            t = k * step
+            if k % hold == 0:
+                ctl.setReal(x_in, list(x))
+                u = np.array(ctl.getReal(u_out))
+                try:
+                    ctl.doStep(t, period)
+                except FMICallException:
+                    status = "failed"
+                    message = (f"the controller discarded its step at t = {t:.6g} s: the law is "
+                               "undefined or not finite at the sampled state")
+                    break
+            out_t.append(t)
+            out_x.append(x.copy())
+            out_u.append(u.copy())
+            if k == steps:
+                break
+            kx = []
+            for s in range(4):
+                ts = t + ca[s] * step
+                xs[:] = x if s == 0 else x + ca[s] * step * kx[s - 1]
+                if s != 2:
+                    d = disturbance_at(dist, ts, len(d_in))
+                pl.setTime(ts)
+                pl.setContinuousStates(pxs, n)
+                pl.setReal(u_in + d_in, list(u) + list(d))
+                pl.getDerivatives(pder, n)
+                kx.append(der.copy())
+            x[:] = x + step * (cw[0] * kx[0] + cw[1] * kx[1] + cw[2] * kx[2] + cw[3] * kx[3])
+    finally:
+        for f in live:
+            f.terminate()
+            f.freeInstance()
+    return {"t": np.array(out_t), "x": np.array(out_x).reshape(-1, n),
+            "u": np.array(out_u).reshape(-1, len(u_in)), "status": status, "message": message,
+            "log": log}

@@ -383,6 +383,12 @@ class DesignResult:
             method = d["method"]
             if method not in METHODS:
                 raise InputError(f"unknown method {method!r}", file=source, name="method")
+            for entry, kind in (("relaxation", str), ("slacks", dict), ("scaling", dict),
+                                ("extra", dict), ("attempts", list), ("diagnosis", list),
+                                ("timings", dict)):
+                if entry in d and not isinstance(d[entry], kind):
+                    raise InputError(f"expected a JSON {_JSON_NAME[kind]}, got "
+                                     f"{type(d[entry]).__name__}", file=source, name=entry)
             X = np.array(d["Q" if method == "paper" else "X"], dtype=float)
             F = d.get("F")
             res = cls(
@@ -428,7 +434,7 @@ class DesignResult:
                              name="relaxation")
         try:
             return recertify(res, claimed=d.get("verdict"))
-        except (KeyError, TypeError, ValueError, IndexError) as exc:  # slacks, scaling, extra
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise InputError(f"saved design is malformed ({type(exc).__name__}: {exc})",
                              file=source) from None
 
@@ -450,13 +456,19 @@ class DesignResult:
         return cls.from_dict(data, source=str(path))
 
 
+_JSON_NAME = {str: "string", dict: "object", list: "array"}
+
+
 def _check_surface(res: DesignResult, source: str) -> None:
     """P, G and W are functions of X (:func:`surface_matrices`); the certificate proves X, so
     a file whose surface is not the one X gives is refused (edited or corrupted)."""
+    # the inverse of X differs between LAPACK builds by about eps cond(X): allow 1000 times that
+    cond = float(np.linalg.cond(res.X)) if np.all(np.isfinite(res.X)) else np.inf
+    rel = max(1e-9, 1e3 * np.finfo(float).eps * cond)
     for name, stored, derived in zip(("P", "G", "W"), (res.P, res.G, res.W),
                                      surface_matrices(res.method, res.X), strict=True):
         scale = max(float(np.max(np.abs(derived))), 1.0)
-        if not np.max(np.abs(stored - derived)) <= 1e-9 * scale:
+        if not np.max(np.abs(stored - derived)) <= rel * scale:
             raise InputError(f"the surface matrix is not the one the design's "
                              f"{'Q' if res.method == 'paper' else 'X'} gives (the file was "
                              "edited or corrupted)", file=source, name=name)
