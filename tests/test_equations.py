@@ -121,3 +121,29 @@ def test_bad_names_exit_2(tmp_path, capsys, states, key, words):
     assert main(["model", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert f"'{key}'" in err and words in err and len(err.splitlines()) == 1
+
+
+def test_constants_in_equations_compile_as_c99():
+    """pi, exp(1) and sqrt(2) in the equations: sympy prints them as M_PI, M_E, M_SQRT2 by default,
+    which glibc's math.h does not define under -std=c99; they are printed as literals, and the
+    compiled loop agrees with the NumPy reference."""
+    import sympy as sp
+
+    from fuzzysmc._ccode import c_expr
+    from fuzzysmc.config import config_from_dict
+    from fuzzysmc.sim._engine import feedback_controller, simulate
+    from fuzzysmc.sim._reference import simulate_reference
+
+    assert "M_" not in c_expr(sp.pi * sp.Symbol("y") + sp.E + sp.sqrt(2), {})
+    raw = {"plant": {"type": "equations", "states": ["a", "b"], "inputs": ["v"],
+                     "params": {"k": 2.0},
+                     "equations": {"da": "b", "db": "-k*sin(a + pi) / exp(1) - sqrt(2)*b + v"}},
+           "model": {"source": "jacobian", "premises": ["a"], "rules": [
+               {"point": [0, 0], "memberships": [{"type": "gaussmf", "params": [1, 0]}]}]},
+           "simulation": {"x0": [0.1, 0], "horizon": 0.05, "step": 1e-3, "record_every": 1}}
+    cfg = config_from_dict(raw)
+    spec = feedback_controller(cfg.model, np.array([[1.0, 0.5]]))
+    res = simulate(cfg.plant, spec, cfg.simulation)
+    ref = simulate_reference(cfg.plant, spec, cfg.simulation)
+    assert res.status == "completed"
+    assert np.max(np.abs(res.x - ref["x"])) < 1e-13

@@ -3,7 +3,8 @@
 User names (states, inputs, parameters) never reach the C source: each symbol is replaced by
 ``x[k]``, ``u[k]``, ``d[k]``, ``p[k]`` or ``t`` before printing, so any name a config may hold
 (``out``, ``d__0``, ``math``, a C keyword...) is safe. Small integer powers are printed as
-products (x*x rather than pow(x, 2)), as the engine's NumPy reference computes them.
+products (x*x rather than pow(x, 2)), as the engine's NumPy reference computes them. Constants
+(pi, E, EulerGamma ...) are printed as 17-digit literals.
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ def _printer():
                 return f"(1.0/({self._print(expr.base)}))"
             return super()._print_Pow(expr)
 
-    return _Printer(settings={"strict": False})
+    # constants as 17-digit literals: math.h's M_PI, M_E, M_SQRT2 ... are not C99 (undefined
+    # under -std=c99 on glibc) and would stay double in a float build
+    return _Printer(settings={"strict": False, "math_macros": {}, "inline": True})
 
 
 def c_expr(expr, mapping: dict) -> str:
