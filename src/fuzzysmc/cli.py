@@ -597,8 +597,14 @@ def _cmd_export(args) -> int:
             f"certificate: NONE, the design is {res.verdict}: {res.message}",
             f"controller: gamma0 {cfg.controller.gamma0!r}, gamma1 {cfg.controller.gamma1!r}, "
             f"epsilon {cfg.controller.epsilon!r}, period T = {period!r} s, {args.precision}"])
-        c = controller_c(spec, period=period, prefix=args.name, precision=args.precision,
-                         provenance=provenance)
+        try:
+            c = controller_c(spec, period=period, prefix=args.name, precision=args.precision,
+                             provenance=provenance)
+        except InputError as exc:
+            if exc.name != "period" or args.period is not None:
+                raise
+            raise ConfigError(exc.detail, file=cfg.path,
+                              key="controller.sample_period") from None
         if args.target == "c":
             write_text_atomic(folder.path / names[0], c.header)
             write_text_atomic(folder.path / names[1], c.source)
