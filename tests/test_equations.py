@@ -79,29 +79,33 @@ def test_equation_model_cli(capsys):
     assert (data["n"], data["m"], data["r"]) == (4, 1, 2)
 
 
-@pytest.mark.parametrize("names", [["x", "p"], ["out", "d"], ["t", "math"], ["d__0", "u"],
-                                   ["ｘ1", "x2"], ["int", "return_"]])
-def test_any_user_names_compile(names):
-    # the generated C never uses the config's names: every identifier works (the fullwidth
-    # 'ｘ1' is read as 'x1', as Python reads identifiers)
+def _engine_matches_reference(a: str, b: str, accel: str) -> None:
+    """A one-rule second-order equation plant (states a, b; a' = b, b' = accel) under a
+    feedback law: the compiled loop runs and agrees with the NumPy reference."""
     from fuzzysmc.config import config_from_dict
     from fuzzysmc.sim._engine import feedback_controller, simulate
+    from fuzzysmc.sim._reference import simulate_reference
 
-    a, b = names
     raw = {"plant": {"type": "equations", "states": [a, b], "inputs": ["v"],
-                     "params": {"k": 2.0},
-                     "equations": {f"d{a}": b, f"d{b}": f"-k*sin({a}) - {b} + v"}},
+                     "params": {"k": 2.0}, "equations": {f"d{a}": b, f"d{b}": accel}},
            "model": {"source": "jacobian", "premises": [a], "rules": [
                {"point": [0, 0], "memberships": [{"type": "gaussmf", "params": [1, 0]}]}]},
            "simulation": {"x0": [0.1, 0], "horizon": 0.05, "step": 1e-3, "record_every": 1}}
     cfg = config_from_dict(raw)
     spec = feedback_controller(cfg.model, np.array([[1.0, 0.5]]))
     res = simulate(cfg.plant, spec, cfg.simulation)
-    from fuzzysmc.sim._reference import simulate_reference
-
     ref = simulate_reference(cfg.plant, spec, cfg.simulation)
     assert res.status == "completed"
     assert np.max(np.abs(res.x - ref["x"])) < 1e-13
+
+
+@pytest.mark.parametrize("names", [["x", "p"], ["out", "d"], ["t", "math"], ["d__0", "u"],
+                                   ["ｘ1", "x2"], ["int", "return_"]])
+def test_any_user_names_compile(names):
+    # the generated C never uses the config's names: every identifier works (the fullwidth
+    # 'ｘ1' is read as 'x1', as Python reads identifiers)
+    a, b = names
+    _engine_matches_reference(a, b, f"-k*sin({a}) - {b} + v")
 
 
 @pytest.mark.parametrize("states, key, words", [
@@ -130,20 +134,6 @@ def test_constants_in_equations_compile_as_c99():
     import sympy as sp
 
     from fuzzysmc._ccode import c_expr
-    from fuzzysmc.config import config_from_dict
-    from fuzzysmc.sim._engine import feedback_controller, simulate
-    from fuzzysmc.sim._reference import simulate_reference
 
     assert "M_" not in c_expr(sp.pi * sp.Symbol("y") + sp.E + sp.sqrt(2), {})
-    raw = {"plant": {"type": "equations", "states": ["a", "b"], "inputs": ["v"],
-                     "params": {"k": 2.0},
-                     "equations": {"da": "b", "db": "-k*sin(a + pi) / exp(1) - sqrt(2)*b + v"}},
-           "model": {"source": "jacobian", "premises": ["a"], "rules": [
-               {"point": [0, 0], "memberships": [{"type": "gaussmf", "params": [1, 0]}]}]},
-           "simulation": {"x0": [0.1, 0], "horizon": 0.05, "step": 1e-3, "record_every": 1}}
-    cfg = config_from_dict(raw)
-    spec = feedback_controller(cfg.model, np.array([[1.0, 0.5]]))
-    res = simulate(cfg.plant, spec, cfg.simulation)
-    ref = simulate_reference(cfg.plant, spec, cfg.simulation)
-    assert res.status == "completed"
-    assert np.max(np.abs(res.x - ref["x"])) < 1e-13
+    _engine_matches_reference("a", "b", "-k*sin(a + pi) / exp(1) - sqrt(2)*b + v")
