@@ -193,6 +193,44 @@ static inline void fz_solve(const double *LU, const int *piv, double *b)
     }
 }
 
+/* out = sum_i w_i M_i over the NR matrices of `size` entries of `stack` (the blends of (2)) */
+static inline void fz_blend(const double *w, const double *stack, int size, double *out)
+{
+    for (int k = 0; k < size; k++) {
+        double acc = 0.0;
+        for (int i = 0; i < NR; i++) acc += w[i] * stack[i * size + k];
+        out[k] = acc;
+    }
+}
+
+/* grade rates h_i' = sum_j dh_i/dz_j z_j' with the premise rates z' = Z x */
+static inline void fz_grade_rates(const double *Z, const double *x, const double *dh, double *hd)
+{
+    double zd[NP1];
+    for (int j = 0; j < NP; j++) {
+        double acc = 0.0;
+        for (int b = 0; b < NX; b++) acc += Z[j * NX + b] * x[b];
+        zd[j] = acc;
+    }
+    for (int i = 0; i < NR; i++) {
+        double acc = 0.0;
+        for (int j = 0; j < NP; j++) acc += dh[i * NP + j] * zd[j];
+        hd[i] = acc;
+    }
+}
+
+/* dM = dB^T G B + B^T G dB (G symmetric; GB = G B): M = B^T G B differentiated along dB (24) */
+static inline void fz_dM(const double *dB, const double *GB, double *dM)
+{
+    for (int a = 0; a < NU; a++)
+        for (int b = 0; b < NU; b++) {
+            double acc = 0.0;
+            for (int k = 0; k < NX; k++)
+                acc += dB[k * NU + a] * GB[k * NU + b] + GB[k * NU + a] * dB[k * NU + b];
+            dM[a * NU + b] = acc;
+        }
+}
+
 /* ||M|| of (22): |M| for 1 x 1, the spectral norm in closed form for 2 x 2, Frobenius above */
 static inline double fz_norm(const double *M)
 {
@@ -213,29 +251,10 @@ def _cdot_exact() -> str:
     return r"""
     /* C'x = M^-1 (B'^T W x - M' S), B' = sum h_i' B_i, M' = B'^T G B + B^T G B' (24) */
     {
-        double zd[NP1], hd[NR], dB[NX * NU], dM[NU * NU], Wx[NX], q[NU];
-        for (int j = 0; j < NP; j++) {
-            double acc = 0.0;
-            for (int b = 0; b < NX; b++) acc += D->Z[j * NX + b] * x[b];
-            zd[j] = acc;
-        }
-        for (int i = 0; i < NR; i++) {
-            double acc = 0.0;
-            for (int j = 0; j < NP; j++) acc += dh[i * NP + j] * zd[j];
-            hd[i] = acc;
-        }
-        for (int k = 0; k < NX * NU; k++) {
-            double acc = 0.0;
-            for (int i = 0; i < NR; i++) acc += hd[i] * D->B[i * NX * NU + k];
-            dB[k] = acc;
-        }
-        for (int a = 0; a < NU; a++)
-            for (int b = 0; b < NU; b++) {
-                double acc = 0.0;
-                for (int k = 0; k < NX; k++)
-                    acc += dB[k * NU + a] * GB[k * NU + b] + GB[k * NU + a] * dB[k * NU + b];
-                dM[a * NU + b] = acc;
-            }
+        double hd[NR], dB[NX * NU], dM[NU * NU], Wx[NX], q[NU];
+        fz_grade_rates(D->Z, x, dh, hd);
+        fz_blend(hd, D->B, NX * NU, dB);
+        fz_dM(dB, GB, dM);
         for (int a = 0; a < NX; a++) {
             double acc = 0.0;
             for (int b = 0; b < NX; b++) acc += D->W[a * NX + b] * x[b];
@@ -257,26 +276,12 @@ def _cdot_robust() -> str:
     return r"""
     /* the paper's bound ||N|| ||h'|| ||x|| of (22)/(25): ||N||^2 = sum_i ||dC/dh_i||_F^2 */
     {
-        double zd[NP1], hn2 = 0.0, nn2 = 0.0, dM[NU * NU], q[NU];
-        for (int j = 0; j < NP; j++) {
-            double acc = 0.0;
-            for (int b = 0; b < NX; b++) acc += D->Z[j * NX + b] * x[b];
-            zd[j] = acc;
-        }
-        for (int i = 0; i < NR; i++) {
-            double acc = 0.0;
-            for (int j = 0; j < NP; j++) acc += dh[i * NP + j] * zd[j];
-            hn2 += acc * acc;
-        }
+        double hd[NR], hn2 = 0.0, nn2 = 0.0, dM[NU * NU], q[NU];
+        fz_grade_rates(D->Z, x, dh, hd);
+        for (int i = 0; i < NR; i++) hn2 += hd[i] * hd[i];
         for (int i = 0; i < NR; i++) {
             const double *Bi = D->B + i * NX * NU;
-            for (int a = 0; a < NU; a++)
-                for (int b = 0; b < NU; b++) {
-                    double acc = 0.0;
-                    for (int k = 0; k < NX; k++)
-                        acc += Bi[k * NU + a] * GB[k * NU + b] + GB[k * NU + a] * Bi[k * NU + b];
-                    dM[a * NU + b] = acc;
-                }
+            fz_dM(Bi, GB, dM);
             for (int b = 0; b < NX; b++) {
                 for (int a = 0; a < NU; a++) {
                     double acc = 0.0;
@@ -309,16 +314,8 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const double *restrict x, c
     double Ax[NX], v[NU], CB[NU * NU], LCB[NU * NU], z[NU];
     int pM[NU], pCB[NU];
     /* A(h), B(h) of (2) */
-    for (int k = 0; k < NX * NX; k++) {
-        double acc = 0.0;
-        for (int i = 0; i < NR; i++) acc += h[i] * D->A[i * NX * NX + k];
-        Ah[k] = acc;
-    }
-    for (int k = 0; k < NX * NU; k++) {
-        double acc = 0.0;
-        for (int i = 0; i < NR; i++) acc += h[i] * D->B[i * NX * NU + k];
-        Bh[k] = acc;
-    }
+    fz_blend(h, D->A, NX * NX, Ah);
+    fz_blend(h, D->B, NX * NU, Bh);
     /* C(h) = M^-1 B^T W with M = B^T G B, eq. (5); M factored once */
     for (int a = 0; a < NX; a++)
         for (int b = 0; b < NU; b++) {
