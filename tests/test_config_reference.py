@@ -120,7 +120,7 @@ def test_inf_only_where_declared():
 
 def test_a_registry_entry_added_later_is_accepted(monkeypatch):
     """Choices given by a registry are read at check time (docs/extending.md)."""
-    entry = Switching("cubic", lambda S, w: S**3, lambda S, w: 3 * S**2, "(s * s * s)", "S^3")
+    entry = Switching("cubic", lambda S, w: S**3, "(s * s * s)", "S^3")
     monkeypatch.setitem(SWITCHING, "cubic", entry)
     assert ControllerOptions(switching="cubic").switching == "cubic"
     assert "`cubic`" in config_reference()

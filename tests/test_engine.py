@@ -231,7 +231,7 @@ def test_run_with_other_disturbance_values(paper_config, corrected_design):
     via_run = run(loop, dist=prepare(c.plant, spec, sim, louder).dist)
     assert np.array_equal(direct.x, via_run.x)
     # a rule-weighted disturbance: the same compiled code reads it as data
-    other = (np.array([[0, 0, 0.1, 1.0, 0.0]]), np.zeros((0, 3)), np.zeros(1), 0.01, 0, True)
+    other = (np.array([[0, 0, 0.1, 1.0, 0.0]]), np.zeros((0, 3)), np.zeros(1), 0.01, 0)
     dist = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0]]))
     assert np.array_equal(run(loop, dist=other).x, simulate(c.plant, spec, sim, dist).x)
 
@@ -314,7 +314,6 @@ def test_a_new_switching_function_is_one_registry_entry(paper_config, corrected_
     from fuzzysmc.control._switching import SWITCHING, Switching
 
     entry = Switching("cubic", lambda S, w: np.clip(np.asarray(S) / w, -1, 1) ** 3,
-                      lambda S, w: np.where(np.abs(S) < w, 3 * (np.asarray(S) / w) ** 2 / w, 0.0),
                       "pow(fmin(fmax(s / w, -1.0), 1.0), 3)", "sat(S / boundary_layer)^3")
     monkeypatch.setitem(SWITCHING, "cubic", entry)
     c = paper_config

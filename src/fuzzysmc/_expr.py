@@ -23,7 +23,7 @@ import math
 import warnings
 from collections.abc import Callable
 
-from .errors import InputError
+from .errors import InputError, one_line
 
 __all__ = ["MAX_LENGTH", "MAX_DEPTH", "MAX_DIGITS", "MAX_POWER", "parse", "convert",
            "excerpt", "safe_power"]
@@ -39,8 +39,7 @@ _MUL = (ast.Mult, ast.Div)
 
 def excerpt(text: str, width: int = 48) -> str:
     """``text`` shortened to ``width`` characters for an error line."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= width else text[: width - 5] + " ..."
+    return one_line(text, width)
 
 
 def _chain_class(node) -> tuple | None:

@@ -35,6 +35,7 @@ from ..sim import feedback_controller, simulate, smc_controller
 from ..sim._engine import require_certified
 from . import _plots as plots
 from ._report import Document
+from ._report import fmt as _fmt
 
 __all__ = ["CompareOptions", "run_comparison", "build_controllers", "outcome", "CONTROLLERS",
            "LABELS", "DesignFailure"]
@@ -326,17 +327,6 @@ def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
     write_text_atomic(out / "compare.md", doc.markdown())
     write_json_atomic(out / "compare.json", summary)
     return summary
-
-
-def _fmt(x) -> str:
-    if x is None:
-        return "n/a"
-    if isinstance(x, float):
-        if not np.isfinite(x):
-            return "n/a"
-        text = f"{x:.4g}"
-        return "0" if text == "-0" else text
-    return str(x)
 
 
 def _report(summary: dict) -> Document:

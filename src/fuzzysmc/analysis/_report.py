@@ -7,7 +7,24 @@ import base64
 import html
 from pathlib import Path
 
-__all__ = ["Document"]
+__all__ = ["Document", "fmt"]
+
+
+def fmt(x, digits: int = 4) -> str:
+    """A number for a report: ``digits`` significant digits, "n/a" for None or non-finite,
+    "0" rather than "-0", "yes"/"no" for booleans, strings as they are."""
+    import math
+
+    if x is None:
+        return "n/a"
+    if isinstance(x, str):
+        return x
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if not math.isfinite(x):
+        return "n/a"
+    text = f"{x:.{digits}g}"
+    return "0" if text == "-0" else text
 
 
 class Document:

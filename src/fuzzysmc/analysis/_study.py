@@ -35,6 +35,7 @@ from . import _plots as plots
 from ._claims import evaluate_claims
 from ._compare import overlay_states
 from ._report import Document
+from ._report import fmt as _fmt
 
 __all__ = ["PaperSpec", "run_report", "build_report", "membership_reading_model"]
 
@@ -60,19 +61,6 @@ class PaperSpec:
         kind="table")
     membership_reading: str | None = option(None, "The reading the config's model uses (a "
                                             "name of membership_readings).", kind="str")
-
-
-def _fmt(x, digits: int = 4) -> str:
-    if x is None:
-        return "n/a"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if not np.isfinite(x):
-        return "n/a"
-    text = f"{x:.{digits}g}"
-    return "0" if text == "-0" else text
 
 
 def _s(x, digits: int = 4) -> str:

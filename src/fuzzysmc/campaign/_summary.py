@@ -14,6 +14,7 @@ import numpy as np
 from .._io import write_json_atomic, write_text_atomic
 from ..analysis import _plots as plots
 from ..analysis._report import Document
+from ..analysis._report import fmt as _fmt
 from ._spec import CampaignSpec
 from ._store import CampaignStore
 from ._worker import CampaignPlan
@@ -143,10 +144,6 @@ def _figures(store: CampaignStore, table, plan: CampaignPlan) -> dict:
         names["histograms"] = plots.save(fig, store.root / "histograms")
         plt.close(fig)
     return names
-
-
-def _fmt(v) -> str:
-    return "n/a" if v is None else f"{v:.4g}"
 
 
 def _report(summary: dict) -> Document:

@@ -1,8 +1,8 @@
-"""Switching functions of law (20)-(21): the registry (NumPy form, C form, derivative).
+"""Switching functions of law (20)-(21): the registry (NumPy form, C form).
 
 ``SWITCHING[name]`` carries everything the program needs of a switching function: its NumPy
 form (the reference law, :mod:`fuzzysmc.control._smc`), its C expression (the compiled engine and
-the exported controllers, :mod:`fuzzysmc.sim._cgen`), its derivative and a docs line. An unknown
+the exported controllers, :mod:`fuzzysmc.sim._cgen`) and a docs line. An unknown
 name fails at configuration time with the list of valid ones. Adding one is one entry plus its
 tests (docs/extending.md).
 """
@@ -28,8 +28,6 @@ class Switching:
     name : str
     value : callable
         ``value(S, width) -> ndarray``, componentwise.
-    derivative : callable
-        ``derivative(S, width) -> ndarray`` (0 where the function is constant or jumps).
     c_expr : str
         C expression in ``double s`` (one component of S) and ``double w`` (the width).
     doc : str
@@ -37,24 +35,21 @@ class Switching:
 
     name: str
     value: Callable
-    derivative: Callable
     c_expr: str
     doc: str
 
 
 SWITCHING: dict[str, Switching] = {
     "sign": Switching(
-        "sign", lambda S, w: np.sign(S), lambda S, w: np.zeros_like(np.asarray(S, float)),
+        "sign", lambda S, w: np.sign(S),
         # without branches: S changes sign at almost every step while sliding
         "((double)(s > 0.0) - (double)(s < 0.0))",
         "sgn(S), the paper's discontinuous switching"),
     "sat": Switching(
         "sat", lambda S, w: np.clip(np.asarray(S) / w, -1.0, 1.0),
-        lambda S, w: np.where(np.abs(S) < w, 1.0 / w, 0.0),
         "fmin(fmax(s / w, -1.0), 1.0)", "sat(S / boundary_layer), a linear boundary layer"),
     "tanh": Switching(
         "tanh", lambda S, w: np.tanh(np.asarray(S) / w),
-        lambda S, w: (1.0 - np.tanh(np.asarray(S) / w) ** 2) / w,
         "tanh(s / w)", "tanh(S / boundary_layer), a smooth boundary layer"),
 }
 

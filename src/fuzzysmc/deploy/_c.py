@@ -17,10 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..fuzzy._cgrades import grades_c, premise_sources
 from ..fuzzy._membership import C_SIGMOID
-from ..sim._cgen import IN_FIELDS, LINALG, PRELUDE, LoopSpec, law_c, struct_c
-from ..sim._engine import ControllerSpec, law_data
+from ..sim._cgen import IN_FIELDS, LINALG, PRELUDE, law_c, sizes_c, struct_c
+from ..sim._engine import ControllerSpec, law_data, loop_spec
 
 __all__ = ["ControllerC", "controller_c", "check_identifier", "load_controller", "cdef",
            "LAW_FIELDS", "PRECISIONS", "TUNABLE"]
@@ -134,12 +133,7 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
                          name="precision")
     _check_period(period, precision)
     model, opt = spec.model, spec.options
-    loop = LoopSpec(n=model.n, m=model.m, r=model.r, p=model.p,
-                    controller="smc" if spec.kind == "smc" else "feedback",
-                    cdot=opt.cdot if spec.kind == "smc" else "none", switching=opt.switching,
-                    grades=grades_c("fz_grades", model.grade_table(), premise_sources(model),
-                                    model.r),
-                    plant="")
+    loop = loop_spec(None, spec)
     arrays, scalars = law_data(spec, loop)
     real = "fz_real"
     P = prefix
@@ -159,12 +153,7 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
 {'#include <tgmath.h>' if precision == 'float' else '#include <math.h>'}
 typedef {precision} fz_real;
 {PRELUDE}
-#define NX {model.n}
-#define NU {model.m}
-#define NR {model.r}
-#define NP {model.p}
-#define NP1 {max(model.p, 1)}
-
+{sizes_c(model.n, model.m, model.r, model.p)}
 {law}
 {data}
 

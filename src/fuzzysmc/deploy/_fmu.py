@@ -303,8 +303,7 @@ def _build(model_id: str, description_xml: str, c_source: str,
             shutil.copy(headers / h, tmp / "sources" / h)
         binary = tmp / "binaries" / PLATFORM / f"{model_id}.so"
         binary.parent.mkdir(parents=True)
-        flags = [f for f in FLAGS if f != "-std=c99"] + ["-std=c99"]
-        proc = subprocess.run([comp[0], *flags, "-I", str(tmp / "sources"), "-o", str(binary),
+        proc = subprocess.run([comp[0], *FLAGS, "-I", str(tmp / "sources"), "-o", str(binary),
                                str(tmp / "sources" / wrapper), "-lm"],
                               capture_output=True, text=True, timeout=600)
         if proc.returncode != 0:
@@ -399,10 +398,7 @@ static void fmu_outputs(fmu_inst *m)
     if ({P}_step(&probe, m->v, u) != 0)
         fmu_log(m, fmi2Warning, "the law is undefined or not finite at these inputs: the "
                 "outputs keep their previous values");
-    double keep0 = m->ctl.rho[0], keep1 = m->ctl.rho[1];
-    fmu_publish(m, u, &probe);
-    m->v[{n + 2 * m}] = keep0;
-    m->v[{n + 2 * m + 1}] = keep1;
+    fmu_publish(m, u, &probe);  /* the gains published are m->ctl's, not the probe's */
 }}
 static int fmu_dostep(fmu_inst *m)
 {{

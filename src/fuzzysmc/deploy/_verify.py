@@ -17,16 +17,14 @@ from ..errors import InputError
 from ..plants import Plant
 from ..sim import Disturbance
 from ..sim._cbuild import load_library
-from ..sim._cgen import DISTURBANCE, PRELUDE, struct_c
+from ..sim._cgen import DISTURBANCE, IN_FIELDS, PRELUDE, sizes_c, struct_c
+from ..sim._options import steps_per_period
 
 __all__ = ["PlantStepper", "fmu_closed_loop", "disturbance_at"]
 
-_DIST_FIELDS = (
-    ("dsin", "const double *", "sinusoids"), ("n_sin", "long", "count"),
-    ("dstep", "const double *", "steps"), ("n_step", "long", "count"),
-    ("noise", "const double *", "held noise"), ("n_noise", "long", "count"),
-    ("noise_hold", "double", "hold"), ("noise_channel", "long", "channel"),
-)
+#: the fields of the engine's fz_in that its disturbance reads
+_DIST_FIELDS = tuple(f for f in IN_FIELDS if f[0] in (
+    "dsin", "n_sin", "dstep", "n_step", "noise", "n_noise", "noise_hold", "noise_channel"))
 _CDEF = struct_c("fz_in", _DIST_FIELDS) + (
     "void fzv_rk4(const fz_in *D, double t, double dt, double *x, const double *u, "
     "const double *p);\n")
@@ -70,8 +68,10 @@ class PlantStepper:
         if dist.sinusoids.size and np.any(dist.sinusoids[:, 1] >= 0):
             raise InputError("rule-weighted disturbances need the controller's grades",
                              name="disturbance")
-        src = "\n".join(["#include <math.h>", PRELUDE,
-                         f"#define NX {plant.n}\n#define NU {plant.m}\n#define NR {r}\n",
+        if dist.noise_std > 0:
+            raise InputError("the stepper has no noise (its realisation is the engine's)",
+                             name="disturbance")
+        src = "\n".join(["#include <math.h>", PRELUDE, sizes_c(plant.n, plant.m, r),
                          struct_c("fz_in", _DIST_FIELDS), DISTURBANCE, plant.c_source(),
                          _STEPPER])
         self.lib = load_library(src, what="plant stepper", cdef=_CDEF)
@@ -79,9 +79,6 @@ class PlantStepper:
 
         self.ffi = ffi(_CDEF)
         self.n, self.m = plant.n, plant.m
-        if dist.noise_std > 0:
-            raise InputError("the stepper has no noise (its realisation is the engine's)",
-                             name="disturbance")
         self._keep = [np.ascontiguousarray(a, dtype=float) if np.size(a) else np.zeros(1)
                       for a in (dist.sinusoids, dist.steps, np.zeros(1))]
         self.D = self.ffi.new("fz_in *")
@@ -162,8 +159,8 @@ def _loop_counts(period: float, step: float, horizon: float) -> tuple[int, int]:
                              name=name)
     if not (math.isfinite(horizon) and horizon >= 0):
         raise InputError(f"expected a finite value >= 0 (s), got {horizon!r}", name="horizon")
-    hold = round(period / step)
-    if hold < 1 or abs(hold * step - period) > 1e-9 * period:
+    hold = steps_per_period(period, step)
+    if hold is None:
         raise InputError(f"the period {period!r} s must be a whole number of integration "
                          f"steps of {step!r} s", name="period")
     return hold, round(horizon / step)

@@ -290,10 +290,6 @@ class EquationPlant(Plant):
         return None, None
 
     # -- protocol ---------------------------------------------------------------------------
-    def param_vector(self, params=None) -> np.ndarray:
-        params = params if params is not None else self.params
-        return np.array([float(getattr(params, f.name)) for f in dataclasses.fields(params)])
-
     def with_params(self, **changes) -> EquationPlant:
         unknown = sorted(set(changes) - set(self.param_names()))
         if unknown:
@@ -371,7 +367,7 @@ def _name(value, key: str) -> str:
         raise InputError(f"expected a name, got {type(value).__name__}", name=key, owner="EquationPlant")
     norm = unicodedata.normalize("NFKC", value)
     if not norm.isidentifier() or keyword.iskeyword(norm) or len(norm) > 64:
-        raise InputError(f"{_excerpt(value)!r} is not a valid name (an identifier of at most 64 "
+        raise InputError(f"{excerpt(value, 40)!r} is not a valid name (an identifier of at most 64 "
                           "characters, not a Python keyword)", name=key, owner="EquationPlant")
     if norm in _RESERVED:
         raise InputError(f"{norm!r} is reserved (a function or constant of the equations)",
@@ -406,10 +402,6 @@ def _checked_spec(spec: dict) -> dict:
                              "normalisation, as Python reads identifiers)")
         seen.add(name)
     return out
-
-
-def _excerpt(text: str, width: int = 40) -> str:
-    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 #: the keys of a ``[plant] type = "equations"`` table

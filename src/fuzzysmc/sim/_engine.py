@@ -30,7 +30,7 @@ from ._cgen import STATUS, LoopSpec, render
 from ._claw import law_products, uses_products
 from ._disturbance import Disturbance
 from ._metrics import metrics_from_kernel, region_metrics
-from ._options import SimulationOptions, record_every
+from ._options import SimulationOptions, record_every, steps_per_period
 from ._result import SimulationResult
 
 log = logging.getLogger(__name__)
@@ -169,7 +169,7 @@ class Loop:
     arrays: dict  # name -> contiguous float64 array, for the pointer fields of fz_in
     options: dict  # name -> value, for the scalar fields of fz_in
     plant_p: np.ndarray
-    dist: tuple  # (sinusoids (K, 5), steps (L, 3), noise, hold, channel, need_h)
+    dist: tuple  # (sinusoids (K, 5), steps (L, 3), noise, hold, channel)
     x0: np.ndarray
     rho0: np.ndarray
     dt: float
@@ -190,8 +190,10 @@ class Loop:
     model: object = None  # the controller's TSModel (its validity region)
 
 
-def loop_spec(plant: Plant, controller: ControllerSpec, *, unroll: bool | None = None) -> LoopSpec:
-    """The compile-time structure of the loop (plant, controller model, law options)."""
+def loop_spec(plant: Plant | None, controller: ControllerSpec, *,
+              unroll: bool | None = None) -> LoopSpec:
+    """The compile-time structure of the loop (plant, controller model, law options); without a
+    plant, the law alone (an exported controller)."""
     model = controller.model
     opt = controller.options
     table = model.grade_table()
@@ -201,7 +203,7 @@ def loop_spec(plant: Plant, controller: ControllerSpec, *, unroll: bool | None =
         cdot=opt.cdot if controller.kind == "smc" else "none",
         switching=opt.switching,
         grades=grades_c("fz_grades", table, premise_sources(model), model.r),
-        plant=plant.c_source(), unroll=unroll,
+        plant=plant.c_source() if plant is not None else "", unroll=unroll,
     )
 
 
@@ -240,16 +242,14 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     dt = float(sim.step)
     hold = 0  # continuous law: evaluated at every integration stage
     if opt.sample_period > 0:
-        ratio = opt.sample_period / dt
-        hold = int(round(ratio))
-        if hold < 1 or abs(ratio - hold) > 1e-9 * max(1.0, ratio):
+        hold = steps_per_period(opt.sample_period, dt)
+        if hold is None:
             raise InputError(
                 f"sample period {opt.sample_period:g} s is not a whole multiple of the step "
                 f"{dt:g} s", name="sample_period", owner="ControllerOptions")
     is_smc = controller.kind == "smc"
     dist = disturbance or Disturbance()
     noise = dist.noise_samples(sim.horizon)
-    need_h = bool(np.any(dist.sinusoids[:, 1] >= 0)) if dist.sinusoids.size else False
     spec = loop_spec(plant, controller, unroll=unroll)
     lib = load_library(render(spec))
     arrays, options = law_data(controller, spec)
@@ -258,7 +258,7 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
         plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
         dist=(np.ascontiguousarray(dist.sinusoids, dtype=float),
               np.ascontiguousarray(dist.steps, dtype=float), noise, float(dist.noise_hold),
-              int(dist.noise_channel), need_h),
+              int(dist.noise_channel)),
         x0=x0, rho0=np.array(opt.rho0, dtype=float), dt=dt, n_steps=sim.n_steps,
         method=0 if sim.method == "rk4" else 1, hold_steps=hold,
         record_every=record_every(sim, model.n, model.m, model.r),
@@ -305,9 +305,9 @@ def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None 
     ffi = cffi_ffi()
     p = loop.plant_p if plant_p is None else np.ascontiguousarray(plant_p, dtype=float)
     x0v = loop.x0 if x0 is None else np.ascontiguousarray(x0, dtype=float)
-    dsin, dstep, noise, nhold, nch, need_h = loop.dist if dist is None else dist
-    if dist is not None:
-        need_h = bool(np.any(np.asarray(dsin)[:, 1] >= 0)) if np.size(dsin) else False
+    dsin, dstep, noise, nhold, nch = loop.dist if dist is None else dist
+    # a rule-weighted sinusoid (rule column >= 0) needs the grades at every stage
+    need_h = bool(np.any(np.asarray(dsin)[:, 1] >= 0)) if np.size(dsin) else False
     n_rec = loop.n_steps // loop.record_every + 1
     out_arrays = {"t": np.zeros(n_rec), "x": np.zeros((n_rec, loop.n)),
                   "u": np.zeros((n_rec, loop.m)), "S": np.zeros((n_rec, loop.m)),

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from .._options import check_fields, documented, option
 from ..errors import InputError
 
-__all__ = ["SimulationOptions", "METHODS", "record_every", "check_memory"]
+__all__ = ["SimulationOptions", "METHODS", "record_every", "check_memory", "steps_per_period"]
 
 METHODS = ("rk4", "euler")
 
@@ -51,6 +51,14 @@ class SimulationOptions:
     def n_steps(self) -> int:
         """Number of integration steps, round(horizon / step)."""
         return int(round(self.horizon / self.step))
+
+
+def steps_per_period(period: float, step: float) -> int | None:
+    """The number k >= 1 of integration steps in a controller period (period = k step, to
+    1e-9 relative), or None when the period is not a whole number of steps."""
+    ratio = period / step
+    k = int(round(ratio))
+    return k if k >= 1 and abs(ratio - k) <= 1e-9 * max(1.0, ratio) else None
 
 
 def record_every(sim: SimulationOptions, n: int, m: int, r: int) -> int:
