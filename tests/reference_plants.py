@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-PAPER_PARAMS = {"M": 1.3282, "m": 0.22, "f0": 22.915, "f1": 0.007056, "l": 0.304,
-                "J": 0.004963, "g": 9.8}  # paper Section 4
-
 
 def cart_pendulum_f(x, v, *, M=1.3282, m=0.22, f0=22.915, f1=0.007056, l=0.304, J=0.004963,
                     g=9.8):
-    """x' of the corrected cart-pendulum for the total input v = u + d."""
+    """x' of the corrected cart-pendulum for the total input v = u + d (defaults: the
+    parameters of the paper's Section 4)."""
     Mb, ml, Jl = M + m, m * l, J + m * l * l
     s, c = np.sin(x[0]), np.cos(x[0])
     den = Mb * Jl - ml * ml * c * c

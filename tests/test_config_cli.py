@@ -80,7 +80,7 @@ def test_bad_config_exits_2_with_one_line(tmp_path, capsys, label, text, needle)
     code, out, err = run_cli(capsys, "model", str(f))
     assert code == 2
     assert out == ""
-    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.count("\n") == 1  # an exception escaping main() would fail the test itself
     assert str(f) in err and needle in err
 
 

@@ -38,7 +38,7 @@ def _bad(capsys, argv, *, key: str | None, file=None, within: float = 30.0):
     assert code == 2, err
     assert elapsed < within
     lines = err.splitlines()
-    assert 1 <= len(lines) <= 3 and "Traceback" not in err
+    assert 1 <= len(lines) <= 3  # an exception escaping main() fails the test by itself
     assert all(len(line) < 400 for line in lines)
     if key is not None:
         assert f"'{key}'" in err, err
@@ -144,7 +144,8 @@ def test_trajectory_memory_refused_or_recorded_sparsely(tmp_path, capsys):
                                                                    "horizon = 1.0", 1))
     assert main(["simulate", str(sparse), "--out", str(out)]) == 0
     with np.load(out / "trajectory.npz") as f:
-        assert 1 < f["t"].size * 8 * (1 + 4 + 2 + 2 + 2) <= 0.5 * 2**20
+        recorded = sum(f[k].nbytes for k in ("t", "x", "u", "S", "rho", "h"))
+        assert f["t"].size > 1 and recorded <= 0.5 * 2**20
 
 
 @pytest.mark.parametrize("command", ["simulate", "reproduce", "compare"])
@@ -191,8 +192,6 @@ def test_json_is_strict_for_a_diverged_run_and_an_uncertified_design(tmp_path, c
 # -- output folders ------------------------------------------------------------------------------
 def test_campaign_never_uses_or_deletes_foreign_chunks(tmp_path, capsys):
     # a folder holding another campaign's chunks (another seed) but no manifest
-    text = (ROOT / "tests" / "test_campaign.py").read_text()
-    assert "BASE" in text
     out = tmp_path / "camp"
     (out / "chunks").mkdir(parents=True)
     foreign = out / "chunks" / "chunk-000000.parquet"

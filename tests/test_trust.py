@@ -95,7 +95,7 @@ def test_rank_losing_never_certified(kind):
     res = design_surface(model, DesignOptions(grid_resolution=4))
     assert res.verdict != "certified"
     proof = res.certificate.rank
-    assert not proof.proved and "rank" in res.message or "convex hull" in res.message
+    assert not proof.proved and ("rank" in res.message or "convex hull" in res.message)
     # the point reported is singular (a definite failure, not a grid artefact)
     h = proof.singular_h
     assert h is not None and np.all(h >= -1e-12) and abs(h.sum() - 1) < 1e-9
@@ -133,7 +133,8 @@ def test_hyperplane_proof_is_exact_for_m1():
     B = np.array([[[1.0], [0.0]], [[0.0], [1.0]]])
     proof = prove_full_rank(B)
     assert proof.proved and proof.method == "hyperplane"
-    assert proof.sigma_lower <= 1 / np.sqrt(2) + 1e-12
+    # the distance of 0 to the segment [B_1, B_2]: 1/sqrt(2), attained by the hyperplane bound
+    assert proof.sigma_lower == pytest.approx(1 / np.sqrt(2), abs=1e-9)
     # B_2 = -B_1: singular at the midpoint, found by the hull LP
     proof = prove_full_rank(np.array([B[0], -B[0]]))
     assert not proof.proved and np.allclose(proof.singular_h, [0.5, 0.5])
@@ -200,7 +201,7 @@ def test_badly_scaled_data_certified_and_threshold_stated():
     assert set(np.log2(sc.d)).issubset(set(range(-40, 41)))  # powers of two: exact
     bad = design_surface(model, DesignOptions(min_margin=1e6))
     assert bad.verdict != "certified"
-    assert "threshold" in json.dumps(bad.to_dict()) or "min_margin" in bad.message or bad.message
+    assert "threshold" in json.dumps(bad.to_dict()) and "margin" in bad.message
 
 
 def test_fallback_path_certifies_and_says_so(paper_config, monkeypatch):
@@ -315,7 +316,8 @@ def test_compare_allowed_uncertified_marks_rows(tmp_path, capsys):
     assert code == 0
     summary = json.loads((tmp_path / "c" / "compare.json").read_text())
     rows = [r for r in summary["rows"] if r["controller"] == "adaptive_smc"]
-    assert rows and all(r["certified"] is False for r in rows if r.get("metrics"))
+    ran = [r for r in rows if r.get("metrics")]
+    assert ran and all(r["certified"] is False for r in ran)
     assert "UNCERTIFIED" in (tmp_path / "c" / "compare.md").read_text()
 
 
