@@ -239,3 +239,16 @@ def test_bad_toml_and_binary_files(tmp_path, capsys):
         path = tmp_path / name
         path.write_bytes(data)
         _bad(capsys, ["model", path], key=None, file=path)
+
+
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_written_files_follow_the_umask_of_the_moment(tmp_path, mask, mode):
+    """0666 minus the umask at the time of the write (not the one fuzzysmc was imported under)."""
+    from fuzzysmc._io import write_text_atomic
+
+    old = os.umask(mask)
+    try:
+        write_text_atomic(tmp_path / "f.txt", "x\n")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "f.txt").stat().st_mode) == mode

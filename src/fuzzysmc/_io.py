@@ -32,9 +32,21 @@ __all__ = ["write_json_atomic", "write_text_atomic", "write_bytes_atomic", "cach
 OWNER_FILE = ".fuzzysmc-owned.json"
 TMP_PREFIX = ".fuzzysmc-tmp-"
 
-_umask = os.umask(0)
-os.umask(_umask)
-_MODE = 0o666 & ~_umask
+
+
+def _file_mode() -> int:
+    """0666 minus the process's umask at the time of the write. Read from /proc where there is
+    one: setting the umask to learn it would change it for the other threads for a moment."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 _ACTIVE: dict[Path, OutputFolder] = {}
 _ACTIVE_LOCK = threading.RLock()
@@ -69,7 +81,7 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-        os.chmod(tmp, _MODE)
+        os.chmod(tmp, _file_mode())
         os.replace(tmp, path)
     except OSError as exc:
         if os.path.exists(tmp):
@@ -237,5 +249,5 @@ class OutputFolder:
         fd, tmp = tempfile.mkstemp(dir=self.path, prefix=TMP_PREFIX, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(data)
-        os.chmod(tmp, _MODE)
+        os.chmod(tmp, _file_mode())
         os.replace(tmp, self.path / OWNER_FILE)
