@@ -130,6 +130,16 @@ def test_grade_bounds_are_proved_and_tight():
     assert sigma[1] > 0.04  # Gaussian grades never reach the vertices of the simplex
 
 
+def test_a_model_without_premises_has_no_grade_bounds_to_prove():
+    """One rule, no premise, a region: nothing to bound (it raised KeyError before)."""
+    from fuzzysmc.design import shape_constraints
+    from fuzzysmc.fuzzy import TSModel
+
+    model = TSModel(A=np.array([[[0.0, 1.0], [-1.0, -1.0]]]), B=np.array([[[0.0], [1.0]]]),
+                    premises=(), grades=((),), region=((0, -1.0, 1.0),))
+    assert grade_bounds(model) is None and shape_constraints(model) == ()
+
+
 @pytest.mark.slow
 def test_shape_dependent_relaxations_prove_more_on_the_region(tmp_path):
     assert main(["sweep", str(SHAPES), "--out", str(tmp_path / "s")]) == 0

@@ -305,7 +305,7 @@ def certify_paper(A, B, Q, *, sliding_F, sliding_slacks: dict, relaxation: str, 
                        reasons=tuple(reasons))
 
 
-def recertify(res: DesignResult, *, claimed: str | None = None) -> DesignResult:
+def recertify(res: DesignResult) -> DesignResult:
     """The design with its certificate recomputed from its own matrices (e.g. after loading).
 
     A design that claims ``certified`` but fails the recheck comes back ``uncertified`` with
@@ -335,6 +335,4 @@ def recertify(res: DesignResult, *, claimed: str | None = None) -> DesignResult:
             verdict = "uncertified"
             why = "no certificate" if cert is None else cert.reasons[0]
             message = f"uncertified: the saved design fails the recheck ({why})"
-    elif claimed != "certified":
-        pass  # a recheck never upgrades a verdict the design did not claim
     return replace(res, certificate=cert, verdict=verdict, message=message)

@@ -21,7 +21,8 @@ from .._io import write_json_atomic
 from .._options import check_fields, documented, option
 from ..errors import InputError
 from ._rank import RankProof
-from ._relaxations import RELAXATIONS
+from ._relaxations import RELAXATIONS, relaxation_names
+from ._solvers import SOLVERS as _SOLVER_NAMES
 
 __all__ = ["DesignOptions", "LMIProof", "GridDiagnostics", "Certificate", "DesignResult",
            "METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
@@ -31,7 +32,7 @@ OBJECTIVES = ("margin", "decay", "condition")
 VERDICTS = ("certified", "infeasible", "uncertified")
 
 
-SOLVERS = ("clarabel", "scs", "cvxopt", "mosek")
+SOLVERS = tuple(_SOLVER_NAMES.values())
 
 
 def surface_matrices(method: str, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,10 +53,6 @@ def surface_matrices(method: str, X: np.ndarray) -> tuple[np.ndarray, np.ndarray
     except np.linalg.LinAlgError:
         P = np.eye(n)
     return P, P, (P if method == "corrected" else np.eye(n))
-
-
-def _relaxation_names() -> tuple[str, ...]:
-    return tuple(RELAXATIONS)
 
 
 @documented
@@ -82,7 +79,7 @@ class DesignOptions:
         choices=OBJECTIVES)
     relaxation: str = option(
         "tanaka-wang", "Double-sum relaxation of the rule-pair conditions (a name of the "
-        "relaxation registry).", choices=_relaxation_names)
+        "relaxation registry).", choices=relaxation_names)
     alpha: float = option(0.0, "Decay rate in the corrected conditions (+ 2 alpha X).",
                           unit="1/s", low=0.0)
     solver: str = option("clarabel", "The SDP solver.", choices=SOLVERS)
@@ -109,7 +106,7 @@ class DesignOptions:
         "0.5).", low=0.0, high=1.0, low_open=True, high_open=True)
     fallback_relaxations: tuple = option(
         ("tuan",), "Relaxations tried in order, with the configured solver, when the first "
-        "path does not certify.", kind="strings", choices=_relaxation_names)
+        "path does not certify.", kind="strings", choices=relaxation_names)
     fallback_solvers: tuple = option(
         ("scs",), "Solvers tried in order, with the configured relaxation, when no "
         "relaxation certified.", kind="strings", choices=SOLVERS)
@@ -232,23 +229,10 @@ class Certificate:
     reasons: tuple[str, ...] = ()
     checked_by: str = "fuzzysmc.design._certificate (NumPy eigenvalues, independent of the solver)"
 
-    # short names used by reports and tests
-    @property
-    def max_lmi_eig(self) -> float:
-        return self.lmi.max_eig
-
-    @property
-    def min_X_eig(self) -> float:
-        return self.lmi.min_X_eig
-
     @property
     def sliding_max_real_eig(self) -> float:
+        """The grid diagnostic's largest Re(lambda) of the frozen-h sliding dynamics."""
         return self.diagnostics.sliding_max_real_eig
-
-    @property
-    def min_sv_B(self) -> float:
-        """Certified lower bound on sigma_min(B(h)) over the simplex (0 when not proved)."""
-        return self.rank.sigma_lower
 
     def to_dict(self) -> dict:
         return {
@@ -433,7 +417,7 @@ class DesignResult:
             raise InputError(f"unknown relaxation {res.relaxation!r}", file=source,
                              name="relaxation")
         try:
-            return recertify(res, claimed=d.get("verdict"))
+            return recertify(res)
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise InputError(f"saved design is malformed ({type(exc).__name__}: {exc})",
                              file=source) from None

@@ -28,10 +28,10 @@ def grade_bounds(model: TSModel, *, cells: int | None = None):
     -------
     (sigma, tau) : ndarrays, shape (r,), or None
         None when the premises are functions of x (sector models: their vertex grades cover
-        the whole simplex), when a premise state has no bounds in the region, or for more
-        than three premises.
+        the whole simplex), when a premise state has no bounds in the region, or for no
+        premise (one rule: nothing to bound) or more than three.
     """
-    if model.premise_map is not None or not model.region or model.p > 3:
+    if model.premise_map is not None or not model.region or not 1 <= model.p <= 3:
         return None
     box = {k: (lo, hi) for k, lo, hi in model.region}
     if any(k not in box for k in model.premises):
