@@ -94,7 +94,8 @@ class _DataLinearContext(SolverContext):
         self.off_xf = self.vars.nv
         self.X = self.vars.symmetric("X", n)
         self.F = [self.vars.full(f"F{j}", m, n) for j in range(r)]
-        self._phi: dict[tuple[int, int], Aff] = {}
+        self._ax: dict[int, Aff] = {}
+        self._bf: dict[tuple[int, int], Aff] = {}
 
     def _times_data(self, L: Aff, l: int) -> Aff:
         """theta_l L for an expression L of X and F only: its columns moved into DATA."""
@@ -104,8 +105,10 @@ class _DataLinearContext(SolverContext):
         return Aff(np.zeros(L.shape), coeff)
 
     def phi(self, i: int, j: int) -> Aff:
-        if (i, j) not in self._phi:
-            n, m = self.n, self.m
+        """Phi_ij = sym(A_i X) + sym(B_i F_j) with A_i, B_i as data; the A_i X part is built
+        once per i, the B_i F_j part once per (i, j)."""
+        n, m = self.n, self.m
+        if i not in self._ax:
             out = None
             for a in range(n):
                 for b in range(n):  # A_i[a, b] E_ab X
@@ -113,14 +116,17 @@ class _DataLinearContext(SolverContext):
                     E[a, b] = 1.0
                     term = self._times_data(E @ self.X, i * n * n + a * n + b)
                     out = term if out is None else out + term
-            base = self.r * n * n
+            self._ax[i] = out.sym()
+        if (i, j) not in self._bf:
+            base, out = self.r * n * n, None
             for a in range(n):
                 for c in range(m):  # B_i[a, c] E_ac F_j
                     E = np.zeros((n, m))
                     E[a, c] = 1.0
-                    out = out + self._times_data(E @ self.F[j], base + i * n * m + a * m + c)
-            self._phi[(i, j)] = out.sym()
-        return self._phi[(i, j)]
+                    term = self._times_data(E @ self.F[j], base + i * n * m + a * m + c)
+                    out = term if out is None else out + term
+            self._bf[(i, j)] = out.sym()
+        return self._ax[i] + self._bf[(i, j)]
 
 
 class FeasibilityProblem:
