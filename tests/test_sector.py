@@ -129,7 +129,10 @@ def test_cli_model_reports_the_sector_model(capsys):
 @pytest.mark.parametrize("old, new, key, words", [
     ("x2 = [-3, 3] }", "x2 = [3, -3] }", "model.region.x2", "lo < hi"),
     ("x2 = [-3, 3] }", "x9 = [-3, 3] }", "model.region.x9", "not a state"),
-    ("max_premises = 2 ", "max_premises = -1 ", "model.max_premises", "non-negative"),
+    ("max_premises = 2 ", "max_premises = -1 ", "model.max_premises", ">= 0, got -1"),
+    ("max_premises = 2 ", "max_premises = 2.5 ", "model.max_premises", "integer"),
+    ("max_premises = 2 ", "max_premises = 2\nsamples = 8 ", "model.samples", ">= 16"),
+    ('x2 = [-3, 3] }', '"ｘ2" = [-3, 3] }', None, None),  # NFKC: the fullwidth name is x2
     ('region = { x1 = ["-pi/3", "pi/3"], x2 = [-3, 3] }', 'region = { x1 = ["-pi/3", "pi/3"] }',
      "model", "missing bounds for x2"),
 ])
@@ -138,6 +141,9 @@ def test_cli_bad_sector_input(tmp_path, capsys, old, new, key, words):
     assert old in text
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace(old, new))
+    if key is None:  # accepted
+        assert main(["model", str(bad)]) == 0
+        return
     assert main(["model", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert f"'{key}'" in err and words in err and len(err.splitlines()) == 1 and str(bad) in err

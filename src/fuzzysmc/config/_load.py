@@ -46,7 +46,7 @@ from ..plants import Plant
 from ..sim import Disturbance
 from ..sim._options import SimulationOptions
 from ._disturbance import disturbance_from_config
-from ._parse import check_keys, config_error, convert, lifted
+from ._parse import check_keys, config_error, convert, lifted, read_table
 from ._plant import plant_from_table
 from ._sections import campaign_spec, claims_list, compare_options, paper_spec
 from ._sweep import sweep_spec
@@ -319,32 +319,13 @@ def build_sector_model(table: dict, plant: Plant | None) -> SectorModel:
     Keys: ``region`` (table state -> [lo, hi]), optional ``max_premises``, ``fix_below``,
     ``merge_tol``, ``samples``, ``seed`` (see :func:`fuzzysmc.modeling._sector.sector_model`).
     """
-    check_keys(table, SECTOR_KEYS, "model")
+    values = read_table(table, SECTOR_KEYS, "model")
     if plant is None:
         raise ConfigError("source 'sector' needs a [plant] section", key="model.source")
-    region_raw = _expect_table(table.get("region"), "model.region")
-    region = {}
-    for name, bounds in region_raw.items():
-        key = f"model.region.{name}"
-        if name not in plant.state_names:
-            raise ConfigError(f"not a state; the states are {', '.join(plant.state_names)}",
-                              key=key)
-        vec = as_vector(bounds, key=key, length=2)
-        if not vec[0] < vec[1]:
-            raise ConfigError(f"expected [lo, hi] with lo < hi, got {vec.tolist()}", key=key)
-        region[name] = (float(vec[0]), float(vec[1]))
-    kwargs: dict[str, Any] = {}
-    for k, kind in (("max_premises", int), ("samples", int), ("seed", int),
-                    ("fix_below", float), ("merge_tol", float)):
-        if k in table:
-            v = table[k]
-            ok = isinstance(v, int) if kind is int else isinstance(v, int | float)
-            if isinstance(v, bool) or not ok or v < 0:
-                raise ConfigError(f"expected a non-negative {kind.__name__}, got {v!r}",
-                                  key=f"model.{k}")
-            kwargs[k] = kind(v)
-    if kwargs.get("samples", 16) < 16:
-        raise ConfigError("expected at least 16 samples", key="model.samples")
+    names = tuple(plant.state_names)
+    region = {names[k]: (lo, hi) for k, lo, hi in _region_table(values["region"], names)}
+    kwargs: dict[str, Any] = {k: values[k] for k in ("max_premises", "samples", "seed",
+                                                      "fix_below", "merge_tol")}
     try:
         with lifted("model.source"):  # a plant without an SDC form
             return sector_model(plant, region, **kwargs)
@@ -492,21 +473,27 @@ def _strings(value, size: int, key: str) -> tuple:
     return tuple(value)
 
 
+def _region_table(table, state_names: tuple) -> tuple:
+    """``(state index, lo, hi)`` of a ``[model] region`` table (names read after NFKC
+    normalisation, as Python reads identifiers)."""
+    _expect_table(table, "model.region")
+    out = []
+    for name, bounds in table.items():
+        key = f"model.region.{name}"
+        norm = unicodedata.normalize("NFKC", str(name))
+        if norm not in state_names:
+            raise ConfigError(f"not a state; the states are {', '.join(state_names)}", key=key)
+        vec = as_vector(bounds, key=key, length=2)
+        if not vec[0] < vec[1]:
+            raise ConfigError(f"expected [lo, hi] with lo < hi, got {vec.tolist()}", key=key)
+        out.append((state_names.index(norm), float(vec[0]), float(vec[1])))
+    return tuple(out)
+
+
 def _region(table, state_names: tuple, premises: tuple, points: list) -> tuple:
     """[model] region, else the span of the premise states over the rules' operating points."""
     if table is not None:
-        _expect_table(table, "model.region")
-        out = []
-        for name, bounds in table.items():
-            key = f"model.region.{name}"
-            norm = unicodedata.normalize("NFKC", str(name))
-            if norm not in state_names:
-                raise ConfigError(f"not a state; the states are {', '.join(state_names)}", key=key)
-            vec = as_vector(bounds, key=key, length=2)
-            if not vec[0] < vec[1]:
-                raise ConfigError(f"expected [lo, hi] with lo < hi, got {vec.tolist()}", key=key)
-            out.append((state_names.index(norm), float(vec[0]), float(vec[1])))
-        return tuple(out)
+        return _region_table(table, state_names)
     if not points:
         return ()
     P = np.array(points)
