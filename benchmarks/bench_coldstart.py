@@ -2,8 +2,8 @@
 
 Run: .venv/bin/python benchmarks/bench_coldstart.py [--json] [--repeats N]
 
-Each structure is measured in a fresh process with empty caches (``FUZZYSMC_CACHE`` and
-``NUMBA_CACHE_DIR`` point to a new temporary folder): the time of ``prepare`` (code generation
+Each structure is measured in a fresh process with an empty cache (``FUZZYSMC_CACHE`` points
+to a new temporary folder): the time of ``prepare`` (code generation
 and compilation of the closed loop) plus a run of 10 steps, with the config loaded and the
 controller built beforehand (outside the timing). Structures:
 
@@ -110,8 +110,7 @@ def _child(name: str) -> float:
 
 def _measure(name: str) -> float:
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, FUZZYSMC_CACHE=os.path.join(tmp, "fz"),
-                   NUMBA_CACHE_DIR=os.path.join(tmp, "numba"))
+        env = dict(os.environ, FUZZYSMC_CACHE=os.path.join(tmp, "fz"))
         out = subprocess.run([sys.executable, __file__, "--child", name], env=env, check=True,
                              capture_output=True, text=True)
         return float(out.stdout.strip().splitlines()[-1])
