@@ -20,7 +20,7 @@ from fuzzysmc.design import (
     shape_constraints,
 )
 from fuzzysmc.design._certificate import phi
-from fuzzysmc.design._relaxations import _polya_terms
+from fuzzysmc.design._relaxations import polya_terms
 from fuzzysmc.fuzzy import grade_bounds
 from systems import feasible_system, rank_losing_system
 
@@ -103,7 +103,7 @@ def test_polya_coefficients_are_the_expansion():
         h = rng.random(r)
         lhs = h.sum() ** d * (h @ Phi @ h)
         rhs = sum(np.prod(h[list(alpha)]) * sum(c * Phi[i, j] for i, j, c, _ in terms)
-                  for alpha, terms in _polya_terms(r, d))
+                  for alpha, terms in polya_terms(r, d))
         assert rhs == pytest.approx(lhs, rel=1e-12)
 
 

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._relaxations import multinomial, polya_terms
+
 __all__ = ["RankProof", "prove_full_rank"]
 
 #: a proof needs sigma_lower > RANK_TOL * max_i ||B_i|| (relative; far above rounding ~1e-16)
@@ -240,37 +242,13 @@ def polya_coefficients(B: np.ndarray, degree: int) -> tuple[list[tuple[int, ...]
     """
     r, n, m = B.shape
     G = np.einsum("ika,jkb->ijab", B, B)  # G_ij = B_i^T B_j
-    k = degree + 2
-    exps = [a for a in _compositions(k, r)]
-    index = {a: t for t, a in enumerate(exps)}
-    C = np.zeros((len(exps), m, m))
-    # (sum h)^d = sum_b (d!/b!) h^b ; times h_i h_j
-    for bexp in _compositions(degree, r):
-        wb = _multinomial(degree, bexp)
-        for i in range(r):
-            for j in range(r):
-                a = list(bexp)
-                a[i] += 1
-                a[j] += 1
-                C[index[tuple(a)]] += wb * G[i, j]
-    weights = np.array([_multinomial(k, a) for a in exps], dtype=float)
-    return exps, _sym(C) / weights[:, None, None]
-
-
-def _multinomial(k: int, a) -> int:
-    out = math.factorial(k)
-    for ai in a:
-        out //= math.factorial(ai)
-    return out
-
-
-def _compositions(total: int, parts: int):
-    if parts == 1:
-        yield (total,)
-        return
-    for first in range(total, -1, -1):
-        for rest in _compositions(total - first, parts - 1):
-            yield (first, *rest)
+    exps, C = [], []
+    # the expansion of the Polya relaxations: (sum h)^d h_i h_j = sum_alpha weight h^alpha
+    for alpha, terms in polya_terms(r, degree):
+        a = tuple(alpha.count(i) for i in range(r))
+        exps.append(a)
+        C.append(sum(weight * G[i, j] for i, j, weight, _ in terms) / multinomial(a))
+    return exps, _sym(np.array(C))
 
 
 def _polya(B: np.ndarray, threshold: float):

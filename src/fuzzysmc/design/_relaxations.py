@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 from .._registry import lookup
 
-__all__ = ["Relaxation", "RELAXATIONS", "get_relaxation", "relaxation_names"]
+__all__ = ["Relaxation", "RELAXATIONS", "get_relaxation", "relaxation_names", "polya_terms",
+           "multinomial"]
 
 
 @dataclass(frozen=True)
@@ -152,7 +153,8 @@ def _multisets(r: int, size: int) -> tuple:
     return tuple(itertools.combinations_with_replacement(range(r), size))
 
 
-def _multinomial(counts) -> int:
+def multinomial(counts) -> int:
+    """(sum counts)! / prod counts!."""
     total = math.factorial(sum(counts))
     for c in counts:
         total //= math.factorial(c)
@@ -160,7 +162,7 @@ def _multinomial(counts) -> int:
 
 
 @functools.lru_cache(maxsize=256)
-def _polya_terms(r: int, d: int) -> tuple:
+def polya_terms(r: int, d: int) -> tuple:
     """For every multiset alpha of d + 2 rules: [(i, j, weight, rest)] with the coefficient of
     h_i h_j in (sum h)^d (sum_ij h_i h_j Phi_ij) at the monomial h^alpha (Sala & Arino 2007):
     weight = multinomial(alpha - e_i - e_j), rest = alpha - e_i - e_j (a multiset of d)."""
@@ -175,7 +177,7 @@ def _polya_terms(r: int, d: int) -> tuple:
                 rest[j] -= 1
                 if min(rest.values()) < 0:
                     continue
-                terms.append((i, j, _multinomial([c for c in rest.values() if c > 0]),
+                terms.append((i, j, multinomial([c for c in rest.values() if c > 0]),
                               tuple(sorted(rest.elements()))))
         out.append((alpha, tuple(terms)))
     return tuple(out)
@@ -198,7 +200,7 @@ def _with_slacks(ctx, d: int, *, symmetric: bool):
         Q, big = _slack_matrix(ctx, tag, symmetric=symmetric)
         Qs[kappa] = Q
         out.append((f"[{tag}ij] < 0", big))
-    for alpha, terms in _polya_terms(ctx.r, d):
+    for alpha, terms in polya_terms(ctx.r, d):
         lhs = None
         for i, j, c, rest in terms:
             term = float(c) * ctx.phi(i, j) - Qs[rest][(i, j)]
@@ -215,7 +217,7 @@ def _polya(d: int):
         in (sum h)^d sum_ij h_i h_j Phi_ij is negative definite. Asymptotically exact for the
         condition on the simplex as d grows."""
         out = []
-        for alpha, terms in _polya_terms(ctx.r, d):
+        for alpha, terms in polya_terms(ctx.r, d):
             lhs = None
             for i, j, c, _ in terms:
                 term = float(c) * ctx.phi(i, j)
