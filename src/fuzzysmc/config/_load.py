@@ -111,6 +111,21 @@ MEMBERSHIP_KEYS = (
         "premise)."),
     Key("of", "table", None, "complement: a membership table."),
 )
+
+
+def _declared(keys: tuple[Key, ...], *names: str) -> tuple[str, ...]:
+    """``names``, each a key declared in ``keys`` (the tables above, which also generate the
+    config reference): a parser that accepts an undeclared key fails at import."""
+    missing = sorted(set(names) - {k.name for k in keys})
+    if missing:
+        raise RuntimeError(f"keys {missing} are not declared")  # a programming error
+    return names
+
+
+_COMPLEMENT_KEYS = _declared(MEMBERSHIP_KEYS, "type", "rule", "of")
+_KIND_KEYS = _declared(MEMBERSHIP_KEYS, "type", "params")
+_MATRIX_RULE_KEYS = _declared(RULE_KEYS, "name", "memberships", "A", "B")
+_POINT_RULE_KEYS = _declared(RULE_KEYS, "name", "memberships", "point")
 #: ``[reference]``: printed matrices to compare the model with
 REFERENCE_KEYS = (
     Key("A", "tables", REQUIRED, "One n x n matrix per rule."),
@@ -281,7 +296,7 @@ def _membership(spec: Any, key: str, rule_grades: dict[str, list], j: int) -> Me
         raise ConfigError(f"expected a membership type name, got {type(kind).__name__}",
                           key=f"{key}.type")
     if kind == "complement":
-        check_keys(spec, ("type", "rule", "of"), key)
+        check_keys(spec, _COMPLEMENT_KEYS, key)
         if "rule" in spec:
             other = spec["rule"]
             if not isinstance(other, str) or other not in rule_grades:
@@ -299,7 +314,7 @@ def _membership(spec: Any, key: str, rule_grades: dict[str, list], j: int) -> Me
             f"{', '.join([*KINDS, 'complement'])}",
             key=f"{key}.type",
         )
-    check_keys(spec, ("type", "params"), key)
+    check_keys(spec, _KIND_KEYS, key)
     pnames = KINDS[kind].params
     params = as_vector(spec.get("params"), key=f"{key}.params")
     if params.size != len(pnames):
@@ -385,8 +400,7 @@ def build_model(table: dict, plant: Plant | None, *, values: dict | None = None)
     )
     A_list, B_list, grades, names, points = [], [], [], [], []
     rule_grades: dict[str, list] = {}
-    allowed = ("name", "memberships", "A", "B") if source == "matrices" else (
-        "name", "memberships", "point")
+    allowed = _MATRIX_RULE_KEYS if source == "matrices" else _POINT_RULE_KEYS
     for i, rule in enumerate(rules):
         key = f"model.rules[{i}]"
         _expect_table(rule, key)
