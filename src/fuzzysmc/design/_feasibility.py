@@ -37,15 +37,15 @@ __all__ = ["FeasibilityProblem", "FeasibilityResult"]
 _SQRT2 = np.sqrt(2.0)
 
 
-def _svec_index(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(row-major vec index, svec position, scale) of the upper triangle of an N x N matrix in
-    Clarabel's order (column by column, off-diagonal entries times sqrt 2)."""
+def _svec_index(N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(row-major vec index, scale) of the upper triangle of an N x N matrix in Clarabel's svec
+    order (column by column, off-diagonal entries times sqrt 2): entry k is svec position k."""
     vec, scale = [], []
     for b in range(N):
         for a in range(b + 1):
             vec.append(a * N + b)
             scale.append(1.0 if a == b else _SQRT2)
-    return np.array(vec), np.arange(len(vec)), np.array(scale)
+    return np.array(vec), np.array(scale)
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,6 @@ class FeasibilityProblem:
     """
 
     def __init__(self, relaxation: str, r: int, n: int, m: int, shape=()):
-        t0 = time.perf_counter()
         self.relaxation, self.r, self.n, self.m = relaxation, r, n, m
         self.shape = tuple(np.asarray(a, dtype=float) for a in shape)
         ctx = _DataLinearContext(r, n, m, self.shape)
@@ -171,7 +170,6 @@ class FeasibilityProblem:
         self._P = sp.csc_matrix((self._nx, self._nx))
         self._q = np.zeros(self._nx)
         self._q[-1] = -1.0
-        self.build_seconds = time.perf_counter() - t0
 
     def _conic_matrix(self, ctx, blocks):
         """(A as csr, b) of A x + s = b over all PSD cones, x = (DATA, v, t)."""
@@ -185,10 +183,10 @@ class FeasibilityProblem:
         specs += [(ctx.X, 1.0, -1.0, None), (ctx.X, -1.0, 0.0, eye)]
         for L, sign, t_coef, const in specs:
             N = L.shape[0]
-            vec, pos, scale = _svec_index(N)
+            vec, scale = _svec_index(N)
             coeff = L._padded(ctx.vars.nv).tocsr()[vec].tocoo()
             # s = b - A x = sign L(v) + t_coef t I + const  =>  A = -sign L_v, -t_coef on t
-            rows.append(offset + pos[coeff.row])
+            rows.append(offset + coeff.row)
             cols.append(coeff.col)
             vals.append(-sign * coeff.data * scale[coeff.row])
             diag = np.array([k for k, v in enumerate(vec) if v // N == v % N])

@@ -211,7 +211,7 @@ def _gain_cons(v, f_slices, bound):
     return [cp.norm(v[off:off + k]) <= bound for off, k in f_slices]
 
 
-def _add_timings(total: dict, part: dict, prefix: str = "") -> None:
+def _add_timings(total: dict, part: dict) -> None:
     for key in ("build_s", "compile_s", "solver_s"):
         total[key] = total.get(key, 0.0) + part.get(key, 0.0)
     total["n_lmis"] = part.get("n_lmis", total.get("n_lmis", 0))

@@ -7,9 +7,9 @@ The corrected surface design and the PDC baseline both need
 with Phi_ij = A_i X + X A_i^T + B_i F_j + F_j^T B_i^T + 2 alpha X (docs/theory.md section 3).
 A relaxation turns that into finitely many LMIs whose feasibility *implies* it on the whole
 simplex (each entry's docstring states the implication). Each relaxation is written once,
-against a small context (``phi(i, j)``, ``slack(...)``, ``bmat``): the LMI builder runs it on
-affine expressions of the decision vector, the independent recheck on NumPy matrices formed
-directly from A_i, B_i, X, F_j.
+against a small context (``phi(i, j)``, ``slack_sym(name)``, ``slack_full(name)``, ``bmat``):
+the LMI builder runs it on affine expressions of the decision vector, the independent recheck
+on NumPy matrices formed directly from A_i, B_i, X, F_j.
 
 ``RELAXATIONS`` is the registry (scipy ``METHODS`` style); :func:`get_relaxation` fails loudly
 for an unknown name with the list of valid ones.

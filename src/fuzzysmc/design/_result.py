@@ -38,8 +38,9 @@ SOLVERS = tuple(_SOLVER_NAMES.values())
 def surface_matrices(method: str, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P, G, W) of the sliding surface C(h) = (B(h)^T G B(h))^-1 B(h)^T W from the design's X.
 
-    Corrected method: P = G = W = X^-1 (``docs/theory.md``). Paper method, surface (7) of the
-    paper: P = G = Q^-1 and W = I (P = I when Q is singular, an infeasible design).
+    Corrected method: P = G = W = X^-1 (``docs/theory.md``). Paper method, Theorem 1's
+    C = (B^T Q^-1 B)^-1 B^T of the switching function (5): P = G = Q^-1 and W = I (P = I when Q
+    is singular, an infeasible design).
 
     Parameters
     ----------
@@ -68,8 +69,8 @@ class DesignOptions:
 
     method: str = option(
         "corrected", "``corrected``: the certified surface of docs/theory.md section 3; "
-        "``paper``: Theorem 1, LMI (6) and the surface (7) as printed.", choices=METHODS,
-        equation="Theorem 1, (6), (7)")
+        "``paper``: Theorem 1, LMI (6) and its surface C of (5) as printed.", choices=METHODS,
+        equation="Theorem 1, (5), (6)")
     objective: str = option(
         "margin", "``margin``: maximise t in every LMI <= -t I, then polish; ``decay``: "
         "maximise the decay rate alpha by bisection (the design is made at 0.99 of the largest "

@@ -1,6 +1,6 @@
 """C emitter of the normalised grades h_i and dh_i/dz_j of a T-S model (eq. (2)).
 
-One function per model, ``static int NAME(const double *x, const double *par, double *h,
+One function per model, ``static inline int NAME(const double *x, const double *par, double *h,
 double *dh)``: the distinct membership functions of the model's :class:`GradeTable` are
 evaluated once each through their registry C form (:data:`fuzzysmc.fuzzy._membership.KINDS`),
 multiplied per rule (product t-norm), normalised; returns 0 where every weight is zero. The
@@ -11,7 +11,7 @@ exported controllers.
 
 from __future__ import annotations
 
-from ._membership import KINDS
+from ._membership import KINDS, N_PARAMS
 from ._model import GradeTable, TSModel
 
 __all__ = ["grades_c", "premise_sources"]
@@ -42,7 +42,8 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
         lines.append(f"    const double z{j} = {src};")
     for q, kind in enumerate(table.kinds):
         lines += [f"    double g{q}, gd{q};",
-                  f"    {{ const double *p = par + {4 * q}; const double z = z{table.premise[q]};",
+                  f"    {{ const double *p = par + {N_PARAMS * q}; "
+                  f"const double z = z{table.premise[q]};",
                   "      double g, dg;",
                   "      " + KINDS[kind].c_code.replace("\n", "\n      "),
                   f"      g{q} = g; gd{q} = dg; }}"]

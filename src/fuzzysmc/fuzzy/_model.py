@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DimensionError, ModelError
-from ._membership import MembershipFunction
+from ._membership import N_PARAMS, MembershipFunction
 
 __all__ = ["TSModel", "GradeTable", "PremiseMap"]
 
@@ -354,7 +354,7 @@ class TSModel:
                 uidx[i, j] = keys.index(key)
                 uneg[i, j] = negate
         return GradeTable(kinds=tuple(k[1] for k in keys), premise=tuple(k[0] for k in keys),
-                          params=np.array([k[2] for k in keys], dtype=float).reshape(-1, 4),
+                          params=np.array([k[2] for k in keys], dtype=float).reshape(-1, N_PARAMS),
                           uidx=uidx, uneg=uneg)
 
     def to_statespace(self) -> list:
