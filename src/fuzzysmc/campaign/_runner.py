@@ -2,9 +2,9 @@
 
 Executors:
 
-* default: a thread pool with one thread per local core in this process. The compiled kernel
-  releases the GIL (``nogil``), so the threads run the loops in parallel with no process
-  start-up and no copy of the plan;
+* default: a thread pool with one thread per local core in this process. The compiled loop is
+  called through cffi, which releases the GIL during the call, so the threads run the loops in
+  parallel with no process start-up and no copy of the plan;
 * ``workers=N``: a local Dask cluster (``distributed.LocalCluster``, N single-threaded worker
   processes);
 * ``scheduler=ADDRESS``: an existing Dask cluster. Workers need fuzzysmc installed; they
@@ -16,6 +16,7 @@ worker that dies loses nothing: Dask re-runs its task elsewhere and each chunk i
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from ._spec import CampaignSpec, spec_digest
 from ._store import CampaignStore
 from ._worker import CampaignPlan, ControllerDef, prepared, run_chunk, warm_up
 
-__all__ = ["build_plan", "run_campaign", "CampaignProgress"]
+__all__ = ["build_plan", "run_campaign", "CampaignProgress", "check_executor", "dask_client"]
 
 
 def build_plan(cfg, spec: CampaignSpec, *, log=None,
@@ -71,9 +72,8 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None,
         if isinstance(c, DesignResult):  # not certified and not allowed
             require_certified(c, what=f"design of controller {name!r}")
         variant = "identical_b" if name == "identical_b_smc" else "config"
-        defs.append(ControllerDef(name, c.label or LABELS[name], c.kind, np.array(c.G, float),
-                                  np.array(c.W, float), np.array(c.K, float), c.options, variant,
-                                  c.verdict))
+        defs.append(ControllerDef.from_spec(name, c, model=variant,
+                                            label=c.label or LABELS[name]))
     sim = cfg.simulation
     sim = replace(sim, step=spec.step or sim.step, horizon=spec.horizon or sim.horizon)
     n_steps = sim.n_steps
@@ -143,28 +143,17 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
         if progress:
             progress(CampaignProgress(msg, 0, 0))
 
-    if scheduler is not None and workers is not None:
-        raise InputError("give scheduler or workers, not both", name="workers")
-    for name, v in (("workers", workers), ("threads", threads)):
-        if v is not None and v < 1:
-            raise InputError(f"expected a number >= 1, got {v}", name=name)
+    check_executor(scheduler, workers, threads=threads)
     spec = cfg.campaign
     if spec is None:
         raise InputError("the config has no [campaign] section", name="cfg")
     with OutputFolder(out, "campaign", force=force) as folder:  # checked before any work
         t_connect = time.perf_counter()
-        client, cluster = (_connect_dask(scheduler, workers) if (scheduler or workers)
-                           else (None, None))
-        connect_s = time.perf_counter() - t_connect
-        try:
+        with dask_client(scheduler, workers) as client:
+            connect_s = time.perf_counter() - t_connect
             return _run(cfg, spec, folder, client=client, threads=threads, resume=resume,
                         progress=progress, log=log, connect_s=connect_s,
                         allow_uncertified=allow_uncertified)
-        finally:
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
 
 
 def _run(cfg, spec, out, *, client, threads, resume, progress, log, connect_s,
@@ -238,6 +227,31 @@ def _execute(plan: CampaignPlan, todo: list, *, client, threads, log, timing):
             pool.shutdown(wait=False, cancel_futures=True)
         return
     yield from _execute_dask(plan, todo, client, log=log, timing=timing)
+
+
+def check_executor(scheduler: str | None, workers: int | None, **local: int | None) -> None:
+    """A Dask scheduler or a local cluster of ``workers``, not both; every count >= 1
+    (``local``: the executor's own counts, e.g. ``threads`` or ``processes``)."""
+    if scheduler is not None and workers is not None:
+        raise InputError("give scheduler or workers, not both", name="workers")
+    for name, v in {"workers": workers, **local}.items():
+        if v is not None and v < 1:
+            raise InputError(f"expected a number >= 1, got {v}", name=name)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int | None):
+    """The Dask client of ``scheduler`` or of a local cluster of ``workers`` (None for
+    neither), closed with its cluster on the way out."""
+    client, cluster = (_connect_dask(scheduler, workers) if (scheduler or workers)
+                       else (None, None))
+    try:
+        yield client
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _connect_dask(scheduler: str | None, workers: int | None):

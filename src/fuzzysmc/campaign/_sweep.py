@@ -27,8 +27,7 @@ from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_tex
 from .._options import REQUIRED, Key, default_of
 from ..design import RELAXATIONS, FeasibilityProblem, prove_full_rank, shape_constraints
 from ..design import get_relaxation as _get_relaxation
-from ..errors import InputError
-from ._runner import CampaignProgress, _connect_dask
+from ._runner import CampaignProgress, check_executor, dask_client
 
 __all__ = ["SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS"]
 
@@ -146,25 +145,14 @@ def run_sweep(spec: SweepSpec, model_at: Callable, out: str | os.PathLike, *,
     progress : callable, optional
         Called with a :class:`CampaignProgress` after each chunk.
     """
-    if scheduler is not None and workers is not None:
-        raise InputError("give scheduler or workers, not both", name="workers")
-    for name, v in (("workers", workers), ("processes", processes)):
-        if v is not None and v < 1:
-            raise InputError(f"expected a number >= 1, got {v}", name=name)
+    check_executor(scheduler, workers, processes=processes)
     points = sweep_points(spec)
     chunks = [points[k:k + spec.chunk_size] for k in range(0, len(points), spec.chunk_size)]
     with OutputFolder(out, "sweep", force=force) as folder:
         t0 = time.perf_counter()
-        client, cluster = (_connect_dask(scheduler, workers) if (scheduler or workers)
-                           else (None, None))
-        try:
+        with dask_client(scheduler, workers) as client:
             results = _execute(spec, model_at, chunks, len(points), client=client,
                                processes=processes, progress=progress, t0=t0)
-        finally:
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
         wall = time.perf_counter() - t0
         summary = _summary(spec, results, wall, config)
         _write(folder.path, spec, summary)

@@ -37,6 +37,19 @@ class ControllerDef:
     model: str = "config"
     verdict: str = "none"
 
+    @classmethod
+    def from_spec(cls, name: str, spec: ControllerSpec, *, model: str = "config",
+                  label: str = "") -> ControllerDef:
+        """The data of ``spec`` (its model named by ``model``, not carried)."""
+        return cls(name, label or spec.label, spec.kind, np.array(spec.G, float),
+                   np.array(spec.W, float), np.array(spec.K, float), spec.options, model,
+                   spec.verdict)
+
+    def to_spec(self, model) -> ControllerSpec:
+        """The engine's controller with ``model`` (the TSModel this definition names)."""
+        return ControllerSpec(self.kind, model, self.G, self.W, self.K, self.options,
+                              self.label, verdict=self.verdict)
+
     def to_dict(self) -> dict:
         return {"name": self.name, "label": self.label, "kind": self.kind, "G": self.G.tolist(),
                 "W": self.W.tolist(), "K": self.K.tolist(), "options": asdict(self.options),
@@ -130,9 +143,8 @@ def _prepare(plan: CampaignPlan) -> _Prepared:
     for c in plan.controllers:
         if c.model not in models:
             models[c.model] = identical_b_model(cfg.model)
-        ctrl = ControllerSpec(c.kind, models[c.model], c.G, c.W, c.K, c.options, c.label,
-                              verdict=c.verdict)
-        loops[c.name] = prepare(cfg.plant, ctrl, plan.simulation, cfg.disturbance)
+        loops[c.name] = prepare(cfg.plant, c.to_spec(models[c.model]), plan.simulation,
+                                cfg.disturbance)
         umax[c.name] = c.options.umax
     plant = cfg.plant
     names = plant.param_names() if plant is not None else ()

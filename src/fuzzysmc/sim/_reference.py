@@ -1,4 +1,5 @@
-"""Slow pure-NumPy reference of the engine's step, for tests only (never for users' runs).
+"""Slow pure-NumPy reference of the engine's step: the tests' check of the compiled loop, and
+the fallback of :func:`fuzzysmc.sim.simulate` on a machine without a C compiler.
 
 It reuses nothing of the compiled kernel: grades come from :class:`TSModel`, the law from
 :class:`fuzzysmc.control._smc.AdaptiveSMCLaw`, the plant from ``plant.f`` and linear algebra
