@@ -33,7 +33,6 @@ OWNER_FILE = ".fuzzysmc-owned.json"
 TMP_PREFIX = ".fuzzysmc-tmp-"
 
 
-
 def _file_mode() -> int:
     """0666 minus the process's umask at the time of the write. Read from /proc where there is
     one: setting the umask to learn it would change it for the other threads for a moment."""
@@ -47,6 +46,7 @@ def _file_mode() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return 0o666 & ~mask
+
 
 _ACTIVE: dict[Path, OutputFolder] = {}
 _ACTIVE_LOCK = threading.RLock()
