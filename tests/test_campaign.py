@@ -358,17 +358,25 @@ def test_success_norm(tmp_path):
     assert s["final_state_norm"]["max"] > 1e-2  # not converged by the default criterion
 
 
-def test_resume_reruns_a_damaged_chunk(tmp_path):
+def test_resume_reruns_a_missing_chunk_and_keeps_a_changed_one(tmp_path):
+    """A missing chunk is run again; a chunk changed since fuzzysmc wrote it is not
+    fuzzysmc's file any more (its SHA-256 differs from the ownership record): --resume refuses
+    to replace it, names it, and writes nothing."""
     path = write_config(tmp_path, runs=6, chunk=2, controllers='["adaptive_smc"]')
     out = tmp_path / "out"
     run_campaign(load_config(path), out)
     store = CampaignStore(out)
     good = store.chunk_path(1).read_bytes()
-    store.chunk_path(1).write_bytes(b"not parquet")  # unreadable: re-run
     store.chunk_path(2).unlink()  # missing: re-run
     (store.chunks / ".fuzzysmc-tmp-chunk-000000.parquet.abc.tmp").write_bytes(b"cut short")
     (store.chunks / ".notes.tmp").write_bytes(b"a user's file")  # not fuzzysmc's: kept
     summary = run_campaign(load_config(path), out, resume=True)
-    assert summary["last_session"]["chunks"] == 2 and summary["rows"] == 6
+    assert summary["last_session"]["chunks"] == 1 and summary["rows"] == 6
     assert store.chunk_path(1).read_bytes() == good
     assert [p.name for p in store.chunks.glob(".*.tmp")] == [".notes.tmp"]
+    store.chunk_path(1).write_bytes(b"not parquet")  # changed by someone else
+    manifest = store.manifest_path.read_bytes()
+    with pytest.raises(OutputError, match="chunk-000001.parquet.*changed since"):
+        run_campaign(load_config(path), out, resume=True)
+    assert store.chunk_path(1).read_bytes() == b"not parquet"
+    assert store.manifest_path.read_bytes() == manifest

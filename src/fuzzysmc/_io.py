@@ -2,35 +2,59 @@
 
 Output folder policy (README, "Output folders"):
 
-* fuzzysmc writes only files it owns: every output folder holds ``.fuzzysmc-owned.json``, the
-  kind of output (``simulate``, ``reproduce``, ``compare``, ``campaign``, ...) and the list of
-  files fuzzysmc wrote there;
-* it never deletes or overwrites a file it did not write (an attempt is an
-  :class:`~fuzzysmc.errors.OutputError`, exit 2);
-* it refuses a non-empty folder that is not its own output of the same kind, unless
-  ``force=True`` (``--force``), and even then leaves the other files alone;
-* the folder is checked before any work: creatable, a folder (not a file, not below a file),
-  writable; it is created with the first file written, so a refused run leaves nothing;
+* every path fuzzysmc writes, reads back or removes stays inside the folder given as ``--out``:
+  no symbolic link below it is followed, at any depth (a link where a file or a sub-folder of
+  fuzzysmc's would be is refused, dangling or not); ``--out`` itself may be a link the user
+  made, and is resolved once when the folder is opened;
+* fuzzysmc writes only files it owns: ``.fuzzysmc-owned.json`` records, for every file
+  fuzzysmc wrote there, its size and SHA-256; a file is replaced only while it still has them
+  (a record edited to name a user's file, or a file changed since, is not fuzzysmc's), and
+  nothing else is ever replaced or deleted (an :class:`~fuzzysmc.errors.OutputError`, exit 2);
+* one command at a time: ``.fuzzysmc-lock`` is held (``flock``) for the whole command; a
+  second command is refused with the holder's PID; a lock left by a process that died is
+  taken over (the kernel released it with the process);
+* every refusal happens before any work or write: the folder is checked when it is opened
+  (a folder, not below a file, writable), and so is every file the command may write (its
+  ``outputs`` patterns): a non-empty folder that is not fuzzysmc's output of the same kind
+  is refused unless ``force=True`` (``--force``), and even then every user file whose name the
+  command would write is refused at once; a refused command leaves nothing behind (folders it
+  created are removed again);
 * files are written to a temporary file in the same folder (prefix ``.fuzzysmc-tmp-``) and
-  renamed into place, with permissions 0666 minus the umask (0644 under the usual umask).
+  renamed into place, with permissions 0666 minus the umask (0644 under the usual umask);
+  the record is updated before the rename, so a record never misses a file of fuzzysmc's.
 """
 
 from __future__ import annotations
 
+import errno
+import fnmatch
+import hashlib
 import json
+import logging
 import os
+import re
+import socket
+import stat
 import tempfile
 import threading
 from pathlib import Path
 
-from ._json import dumps
-from .errors import OutputError
+from ._json import dumps, read_json
+from .errors import InputError, MachineError, OutputError, machine_error
 
 __all__ = ["write_json_atomic", "write_text_atomic", "write_bytes_atomic", "cache_dir",
-           "OutputFolder", "OWNER_FILE", "TMP_PREFIX"]
+           "OutputFolder", "OWNER_FILE", "LOCK_FILE", "TMP_PREFIX", "RECORD_FORMAT"]
+
+log = logging.getLogger(__name__)
 
 OWNER_FILE = ".fuzzysmc-owned.json"
+LOCK_FILE = ".fuzzysmc-lock"
 TMP_PREFIX = ".fuzzysmc-tmp-"
+#: format of the ownership record (1: names only, before checksums; refused)
+RECORD_FORMAT = 2
+_SHA = re.compile(r"[0-9a-f]{64}")
+#: a record or lock file larger than this is not fuzzysmc's
+_MAX_RECORD_BYTES = 4 * 1024 * 1024
 
 
 def _file_mode() -> int:
@@ -61,39 +85,41 @@ def _owner_of(path: Path) -> OutputFolder | None:
     return None
 
 
-def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write bytes to ``path`` atomically; a reader sees the old file or the whole new one.
-
-    Inside an open :class:`OutputFolder` the write is refused when it would replace a file
-    fuzzysmc did not write there, and the file is recorded as owned.
-    """
-    path = Path(path).absolute()
-    owner = _owner_of(path)
-    if owner is not None:
-        owner.check_write(path)
+def _atomic_write(path: Path, data: bytes, *, before_replace=None) -> None:
+    """Temporary file in ``path``'s folder, then ``os.replace``; ``before_replace()`` runs
+    between the two (the ownership record). OSErrors become fuzzysmc errors (a full disk: a
+    :class:`~fuzzysmc.errors.MachineError`)."""
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{TMP_PREFIX}{path.name}.",
                                    suffix=".tmp")
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})", argument="output") \
-            from None
-    try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.chmod(tmp, _file_mode())
+        if before_replace is not None:
+            before_replace()
         os.replace(tmp, path)
+        tmp = None
     except OSError as exc:
-        if os.path.exists(tmp):
+        raise machine_error(exc, f"write {path}") from None
+    finally:
+        if tmp is not None and os.path.lexists(tmp):
             os.unlink(tmp)
-        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})", argument="output") \
-            from None
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write bytes to ``path`` atomically; a reader sees the old file or the whole new one.
+
+    Inside an open :class:`OutputFolder` the write is refused when it would replace a file
+    fuzzysmc did not write there (or follow a link), and the file is recorded as owned.
+    """
+    path = Path(path).absolute()
+    owner = _owner_of(path)
     if owner is not None:
-        owner.record(path)
+        owner.write(path, data)
+    else:
+        _atomic_write(path, data)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
@@ -107,11 +133,50 @@ def write_json_atomic(path: str | os.PathLike, data) -> None:
 
 
 def cache_dir(sub: str) -> Path:
-    """``FUZZYSMC_CACHE`` (default ``~/.cache/fuzzysmc``) / ``sub``, created if missing."""
-    root = os.environ.get("FUZZYSMC_CACHE") or os.path.join(Path.home(), ".cache", "fuzzysmc")
+    """``FUZZYSMC_CACHE`` (default ``~/.cache/fuzzysmc``) / ``sub``: created 0700 if missing,
+    and refused when it is not a folder of this user's that only this user can write (others
+    could place a library there that fuzzysmc would load).
+
+    Raises
+    ------
+    MachineError
+        With what to do (set ``FUZZYSMC_CACHE`` to a folder of your own).
+    """
+    given = os.environ.get("FUZZYSMC_CACHE")
+    root = given or os.path.join(Path.home(), ".cache", "fuzzysmc")
+    where = f"FUZZYSMC_CACHE={given}" if given else f"the cache folder {root}"
     path = Path(root) / sub
-    path.mkdir(parents=True, exist_ok=True)
+    advice = "set FUZZYSMC_CACHE to a folder of your own that you can write"
+    try:
+        path.mkdir(parents=True, exist_ok=True, mode=0o700)
+        st = os.stat(path)
+    except OSError as exc:
+        raise MachineError(f"{where}: cannot use {path} for the compiled kernels "
+                           f"({exc.strerror or exc}); {advice}") from None
+    if not stat.S_ISDIR(st.st_mode):
+        raise MachineError(f"{where}: {path} is not a folder; {advice}")
+    if hasattr(os, "getuid") and (st.st_uid != os.getuid() or st.st_mode & 0o022):
+        raise MachineError(f"{where}: {path} can be written by other users (mode "
+                           f"{stat.S_IMODE(st.st_mode):o}, owner uid {st.st_uid}); run "
+                           f"'chmod 700 {path}' or {advice}")
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise MachineError(f"{where}: {path} is not writable; {advice}")
     return path
+
+
+def sha256_file(path: Path) -> str | None:
+    """SHA-256 of a regular file, not following a link (None when it is not one)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            return None
+        h = hashlib.sha256()
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def _article(word: str) -> str:
@@ -129,75 +194,192 @@ class OutputFolder:
     force : bool
         Write into a non-empty folder that is not fuzzysmc's output of this kind (other files
         are still never replaced).
+    outputs : sequence of str
+        ``fnmatch`` patterns of every file the command may write, relative to the folder
+        (``"chunks/chunk-*.parquet"``); they are checked when the folder is opened, and a write
+        of any other name is a bug of fuzzysmc (``RuntimeError``). Empty: not declared.
     """
 
-    def __init__(self, path: str | os.PathLike, kind: str, *, force: bool = False):
+    def __init__(self, path: str | os.PathLike, kind: str, *, force: bool = False,
+                 outputs=()):
+        self.given = Path(path)
         self.path = Path(path).absolute()
         self.kind = kind
         self.force = force
-        self.owned: set[str] = set()
+        self.outputs = tuple(outputs)
+        self.files: dict[str, dict] = {}
         self.previous_kind: str | None = None
+        self._lock_fd: int | None = None
+        self._created: list[Path] = []
+        self._wrote = False
 
     # -- preflight -----------------------------------------------------------------------
     def _fail(self, why: str) -> OutputError:
         return OutputError(f"{self.path}: {why}", argument="out")
 
     def open(self) -> OutputFolder:
-        """Check the folder (nothing is created before the first file), read its ownership
-        record, register it."""
+        """Check the folder, take its lock, read and verify its ownership record, check every
+        declared output, register it. Nothing of the user's is touched; on a refusal the folders
+        created for the lock are removed again."""
         for parent in (self.path, *self.path.parents):
             if parent.exists() and not parent.is_dir():
                 where = "is a file" if parent == self.path else f"is below the file {parent}"
                 raise self._fail(f"{where}, not a folder; choose another --out")
-        if self.path.exists():
-            self._check_contents()
-        self._probe()
+        try:
+            self._create()
+            self.path = Path(os.path.realpath(self.path))  # --out itself may be a link
+            self._lock()
+            if any(e.name != LOCK_FILE for e in os.scandir(self.path)):
+                self._check_contents()
+            self._check_outputs()
+        except BaseException:
+            self._release()
+            raise
         with _ACTIVE_LOCK:
             _ACTIVE[self.path] = self
         return self
 
-    def _probe(self) -> None:
-        """Create the folder and a file in it, then remove what was created: creatable and
-        writable (permission bits alone do not tell, e.g. for root or read-only mounts)."""
-        created = [p for p in (self.path, *self.path.parents) if not p.exists()]
+    def _create(self) -> None:
+        missing = [p for p in (self.path, *self.path.parents) if not p.exists()]
         try:
             self.path.mkdir(parents=True, exist_ok=True)
-            fd, probe = tempfile.mkstemp(dir=self.path, prefix=TMP_PREFIX)
-            os.close(fd)
-            os.unlink(probe)
         except OSError as exc:
+            self._created = [p for p in missing if p.exists()]
             raise self._fail(f"cannot write there ({exc.strerror or exc})") from None
-        finally:
-            for p in created:  # nearest first: leave nothing behind
-                try:
-                    p.rmdir()
-                except OSError:
-                    break
+        self._created = missing  # nearest first
+
+    def _lock(self) -> None:
+        """Hold ``LOCK_FILE`` (flock) for the command; refuse when another process holds it."""
+        import fcntl
+
+        lock = self.path / LOCK_FILE
+        if os.path.lexists(lock):
+            self._check_lock_file(lock)
+        for _ in range(5):
+            try:
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+                             | getattr(os, "O_CLOEXEC", 0), 0o644)
+            except OSError as exc:
+                if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                    raise machine_error(exc, f"write {lock}") from None
+                raise self._fail(f"cannot write there ({exc.strerror or exc})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = _lock_holder(fd)
+                os.close(fd)
+                raise self._fail(f"is in use by another fuzzysmc command ({holder}); wait for "
+                                 "it to finish or choose another --out") from None
+            try:
+                same = os.path.samestat(os.fstat(fd), os.lstat(lock))
+            except OSError:
+                same = False
+            if same:  # not a file another process unlinked while we waited for it
+                break
+            os.close(fd)
+        else:  # pragma: no cover - five races in a row
+            raise self._fail("its lock keeps changing; is another fuzzysmc running there?")
+        self._lock_fd = fd
+        info = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                           "kind": self.kind}).encode()
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, info, 0)
+        except OSError as exc:
+            raise machine_error(exc, f"write {lock}") from None
+
+    def _check_lock_file(self, lock: Path) -> None:
+        """An existing lock file must be fuzzysmc's (a regular file holding its small JSON)."""
+        try:
+            st = os.lstat(lock)
+            text = b""
+            if stat.S_ISREG(st.st_mode) and st.st_size <= 4096:
+                with open(lock, "rb") as fh:
+                    text = fh.read(4097)
+            ok = stat.S_ISREG(st.st_mode) and (text == b"" or "pid" in json.loads(text))
+        except (OSError, ValueError, TypeError):
+            ok = False
+        if not ok:
+            raise self._fail(f"holds {LOCK_FILE}, which fuzzysmc did not write; move it away "
+                             "or choose another --out")
+
+    def _release(self) -> None:
+        if self._lock_fd is not None:
+            try:
+                os.unlink(self.path / LOCK_FILE)
+            except OSError:
+                pass
+            os.close(self._lock_fd)
+            self._lock_fd = None
+        for p in self._created:  # nearest first: leave nothing behind of an unused folder
+            try:
+                p.rmdir()
+            except OSError:
+                break
 
     def _check_contents(self) -> None:
         record = self.path / OWNER_FILE
-        if record.exists():
-            try:
-                data = json.loads(record.read_text())
-                self.previous_kind = str(data["kind"])
-                self.owned = {str(f) for f in data.get("files", [])}
-            except (OSError, ValueError, KeyError, TypeError):
-                raise self._fail(f"its {OWNER_FILE} is unreadable; choose another --out") from None
+        if os.path.lexists(record):
+            self._read_record(record)
             if self.previous_kind != self.kind and not self.force:
                 raise self._fail(f"holds a fuzzysmc {self.previous_kind} output, not "
                                  f"{_article(self.kind)} {self.kind} output; choose another "
                                  "--out (or --force)")
             return
-        others = sorted(p.name for p in self.path.iterdir())
+        others = sorted(e.name for e in os.scandir(self.path) if e.name != LOCK_FILE)
         if others and not self.force:
             raise self._fail(f"is not empty and not a fuzzysmc output ({len(others)} entries, "
                              f"e.g. {others[0]!r}); choose another --out (or --force: fuzzysmc "
                              "then adds its files and touches no other)")
 
+    def _read_record(self, record: Path) -> None:
+        """Read and validate the ownership record (never trusted: each file is verified
+        against its checksum when it is to be replaced or read back)."""
+        bad = f"its {OWNER_FILE} is not a record fuzzysmc wrote"
+        if os.path.islink(record):
+            raise self._fail(f"{bad} (a link); choose another --out")
+        try:
+            data = read_json(record, what="ownership record", max_bytes=_MAX_RECORD_BYTES)
+        except InputError as exc:
+            raise self._fail(f"{bad} ({exc.detail}); choose another --out") from None
+        files = data.get("files")
+        if data.get("format") != RECORD_FORMAT or not isinstance(data.get("kind"), str) \
+                or not isinstance(files, dict):
+            raise self._fail(f"{bad} (format {RECORD_FORMAT} with 'kind' and 'files' expected; "
+                             "an older fuzzysmc wrote it without checksums); choose another "
+                             "--out")
+        for rel, entry in files.items():
+            if not (_safe_relative(rel) and isinstance(entry, dict)
+                    and isinstance(entry.get("size"), int) and not isinstance(
+                        entry.get("size"), bool) and entry["size"] >= 0
+                    and isinstance(entry.get("sha256"), str) and _SHA.fullmatch(entry["sha256"])):
+                raise self._fail(f"{bad} (entry {rel[:80]!r}); choose another --out")
+        self.previous_kind = data["kind"]
+        self.files = {rel: {"size": e["size"], "sha256": e["sha256"],
+                            "kind": str(e.get("kind", data["kind"]))} for rel, e in files.items()}
+
+    def _check_outputs(self) -> None:
+        """Every existing entry the command may write must be fuzzysmc's own, unchanged."""
+        if not self.outputs:
+            return
+        for root, dirs, names in os.walk(self.path):  # os.walk does not follow links
+            base = Path(root)
+            for name in [*names, *dirs]:
+                path = base / name
+                rel = self._rel(path)
+                if rel in (OWNER_FILE, LOCK_FILE) or not self._declared(rel):
+                    continue
+                if name in dirs and not path.is_symlink():
+                    continue  # a sub-folder of fuzzysmc's (its files are checked one by one)
+                self.check_write(path)
+
     def close(self) -> None:
         with _ACTIVE_LOCK:
             if _ACTIVE.get(self.path) is self:
                 del _ACTIVE[self.path]
+        if self._wrote:
+            self._created = []
+        self._release()
 
     def __enter__(self) -> OutputFolder:
         return self.open()
@@ -205,23 +387,61 @@ class OutputFolder:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    # -- writes ----------------------------------------------------------------------------
+    # -- ownership -------------------------------------------------------------------------
     def _rel(self, path: Path) -> str:
-        return str(path.relative_to(self.path))
+        try:
+            return Path(path).relative_to(self.path).as_posix()
+        except ValueError:
+            raise self._fail(f"would write {path}, which is outside the folder") from None
+
+    def _declared(self, rel: str) -> bool:
+        return any(fnmatch.fnmatchcase(rel, pat) for pat in self.outputs)
+
+    def _no_link_below(self, path: Path) -> None:
+        """No component from the folder down to ``path`` is a symbolic link (dangling or not)."""
+        rel = Path(self._rel(path))
+        current = self.path
+        for part in rel.parts:
+            current = current / part
+            if current.is_symlink():
+                raise self._fail(f"{self._rel(current)} is a symbolic link; fuzzysmc follows "
+                                 "none inside its output folder: remove it or choose another "
+                                 "--out")
 
     def owns(self, path: str | os.PathLike) -> bool:
-        """Whether fuzzysmc wrote ``path`` (absolute, or relative to the folder)."""
+        """Whether ``path`` (absolute, or relative to the folder) is a regular file fuzzysmc
+        wrote here and that still has the size and SHA-256 the record holds."""
         path = Path(path)
         path = path if path.is_absolute() else self.path / path
-        return self._rel(path.absolute()) in self.owned
+        rel = self._rel(path.absolute())
+        entry = self.files.get(rel)
+        if entry is None:
+            return False
+        try:
+            self._no_link_below(path)
+            st = os.lstat(path)
+        except (OSError, OutputError):
+            return False
+        if not stat.S_ISREG(st.st_mode) or st.st_size != entry["size"]:
+            return False
+        return sha256_file(path) == entry["sha256"]
 
     def check_write(self, path: Path) -> None:
+        """Refuse to write ``path`` unless it is inside, reached through no link, declared, and
+        new or fuzzysmc's own unchanged file."""
         rel = self._rel(path)
-        if path.exists() and rel not in self.owned:
-            raise self._fail(f"would replace {rel}, a file fuzzysmc did not write; move it away "
-                             "or choose another --out")
-        if path.is_dir():
+        if rel in (OWNER_FILE, LOCK_FILE) or Path(rel).name.startswith(TMP_PREFIX):
+            raise self._fail(f"{rel} is a name fuzzysmc keeps for itself")
+        if self.outputs and not self._declared(rel):
+            raise RuntimeError(f"fuzzysmc bug: {rel} is not among the declared outputs of "
+                               f"{self.kind}")
+        self._no_link_below(path)
+        if os.path.isdir(path):
             raise self._fail(f"would replace the folder {rel} with a file")
+        if os.path.lexists(path) and not self.owns(path):
+            changed = " (or changed since fuzzysmc wrote it)" if rel in self.files else ""
+            raise self._fail(f"would replace {rel}, a file fuzzysmc did not write{changed}; "
+                             "move it away or choose another --out")
 
     def check_writes(self, names) -> None:
         """Check every file a command will write before it writes the first (a refusal then
@@ -229,25 +449,81 @@ class OutputFolder:
         for name in names:
             self.check_write(self.path / name)
 
-    def record(self, path: Path) -> None:
+    def write(self, path: Path, data: bytes) -> None:
+        """Write ``data`` to ``path`` (inside) atomically, recorded with its checksum before
+        it is renamed into place."""
+        path = Path(path).absolute()
+        self.check_write(path)
         rel = self._rel(path)
-        if rel not in self.owned and rel != OWNER_FILE:
-            self.owned.add(rel)
+        previous = self.files.get(rel)
+        entry = {"size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
+                 "kind": self.kind}
+
+        def record():
+            self.files[rel] = entry
             self._save()
 
+        try:
+            _atomic_write(path, data, before_replace=record)
+        except BaseException:
+            if self.files.get(rel) is entry:  # the record was written, the file was not
+                if previous is None:
+                    self.files.pop(rel)
+                else:
+                    self.files[rel] = previous
+                try:
+                    self._save()
+                except (OSError, OutputError, MachineError):
+                    pass
+            raise
+        self._wrote = True
+
     def makedirs(self, sub: str) -> Path:
-        """Create the sub-folder ``sub`` (fuzzysmc's own) and return it."""
+        """Create the sub-folder ``sub`` (fuzzysmc's own, reached through no link)."""
         target = self.path / sub
+        self._no_link_below(target)
         if target.exists() and not target.is_dir():
             raise self._fail(f"{sub} is a file, not a folder")
-        target.mkdir(parents=True, exist_ok=True)
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise machine_error(exc, f"create {target}") from None
+        self._wrote = True
         return target
 
+    def remove_temporaries(self, sub: str = "") -> None:
+        """Remove fuzzysmc's own leftover temporaries (regular files named
+        ``.fuzzysmc-tmp-<name>.<random>.tmp``) in the folder or its sub-folder ``sub``."""
+        where = self.path / sub if sub else self.path
+        if sub:
+            self._no_link_below(where)
+        if not where.is_dir():
+            return
+        for entry in os.scandir(where):
+            if entry.name.startswith(TMP_PREFIX) and entry.name.endswith(".tmp") \
+                    and entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+
     def _save(self) -> None:
-        self.path.mkdir(parents=True, exist_ok=True)
-        data = json.dumps({"kind": self.kind, "files": sorted(self.owned)}, indent=2) + "\n"
-        fd, tmp = tempfile.mkstemp(dir=self.path, prefix=TMP_PREFIX, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(data)
-        os.chmod(tmp, _file_mode())
-        os.replace(tmp, self.path / OWNER_FILE)
+        data = json.dumps({"format": RECORD_FORMAT, "kind": self.kind,
+                           "files": dict(sorted(self.files.items()))}, indent=2) + "\n"
+        record = self.path / OWNER_FILE
+        if os.path.islink(record):
+            raise self._fail(f"{OWNER_FILE} is a symbolic link; choose another --out")
+        _atomic_write(record, data.encode())
+
+
+def _safe_relative(rel) -> bool:
+    """A record entry names a path inside the folder: relative, no '..', no empty part."""
+    if not isinstance(rel, str) or not rel or len(rel) > 1024 or "\0" in rel:
+        return False
+    parts = rel.split("/")
+    return not rel.startswith("/") and all(p not in ("", ".", "..") for p in parts)
+
+
+def _lock_holder(fd: int) -> str:
+    try:
+        info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+        return f"process {int(info['pid'])} on {info.get('host', '?')}, {info.get('kind', '?')}"
+    except (OSError, ValueError, KeyError, TypeError):
+        return "a process that is still starting"

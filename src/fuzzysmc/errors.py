@@ -12,7 +12,9 @@ callers may catch either. Messages are one line and name the offending item:
 * :class:`SolverUnavailableError`, :class:`SimulationError` (no C compiler),
   :class:`OutputError` (an output folder that cannot be used);
 * :class:`DesignError`: a baseline design that cannot be computed at all;
-* :class:`UncertifiedDesignError`: the policy refusing an uncertified design.
+* :class:`UncertifiedDesignError`: the policy refusing an uncertified design;
+* :class:`MachineError`: the machine cannot do what was asked (disk full, an unusable cache
+  folder, a C compiler that fails on every input); the message says what to do.
 
 An LMI verdict (infeasible, uncertified) and a simulation's outcome (diverged) are data of the
 results (``verdict``, ``status``, ``message``), not exceptions. The CLI maps exceptions to exit
@@ -32,6 +34,9 @@ __all__ = [
     "SimulationError",
     "UncertifiedDesignError",
     "OutputError",
+    "MachineError",
+    "machine_error",
+    "one_line",
 ]
 
 
@@ -158,3 +163,27 @@ class OutputError(FuzzySMCError, ValueError):
         self.argument = argument
         self.detail = one_line(message)
         super().__init__(f"{argument}: {message}")
+
+
+class MachineError(FuzzySMCError, OSError):
+    """The machine cannot do what was asked, whatever the input: the disk is full, the kernel
+    cache folder cannot be used, the C compiler fails on a trivial program. Not a bug of
+    fuzzysmc and not bad input; the message says what to do. The CLI prints it as
+    ``environment: ...`` and exits with code 2."""
+
+    def __init__(self, message: str):
+        self.detail = one_line(message)
+        super().__init__(self.detail)
+
+
+def machine_error(exc: OSError, what: str) -> FuzzySMCError:
+    """The error to raise for an ``OSError`` met while doing ``what`` (e.g. "write out/x.npz"):
+    a full disk or quota is a :class:`MachineError` with what to do, anything else an
+    :class:`OutputError`."""
+    import errno
+
+    why = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return MachineError(f"cannot {what}: {why}; free some space (or choose a folder on "
+                            "another disk) and run the command again")
+    return OutputError(f"cannot {what} ({why})", argument="output")

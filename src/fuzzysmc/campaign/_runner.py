@@ -17,6 +17,7 @@ worker that dies loses nothing: Dask re-runs its task elsewhere and each chunk i
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -30,10 +31,12 @@ from ..design._result import DesignResult
 from ..errors import InputError
 from ..sim._engine import require_certified
 from ._spec import CampaignSpec, spec_digest
-from ._store import CampaignStore
+from ._store import CAMPAIGN_FILES, CampaignStore
 from ._worker import CampaignPlan, ControllerDef, prepared, run_chunk, warm_up
 
 __all__ = ["build_plan", "run_campaign", "CampaignProgress", "check_executor", "dask_client"]
+
+log = logging.getLogger("fuzzysmc.campaign")
 
 
 def build_plan(cfg, spec: CampaignSpec, *, log=None,
@@ -143,17 +146,49 @@ def run_campaign(cfg, out: str | os.PathLike, *, scheduler: str | None = None,
         if progress:
             progress(CampaignProgress(msg, 0, 0))
 
-    check_executor(scheduler, workers, threads=threads)
+    threads = check_executor(scheduler, workers, threads=threads)["threads"]
     spec = cfg.campaign
     if spec is None:
         raise InputError("the config has no [campaign] section", name="cfg")
-    with OutputFolder(out, "campaign", force=force) as folder:  # checked before any work
+    check_campaign_size(spec, cfg.simulation)
+    from ..sim import require_compiler
+
+    require_compiler()  # the loops are compiled: refused before anything is written
+    with OutputFolder(out, "campaign", force=force, outputs=CAMPAIGN_FILES) as folder:
         t_connect = time.perf_counter()
         with dask_client(scheduler, workers) as client:
             connect_s = time.perf_counter() - t_connect
             return _run(cfg, spec, folder, client=client, threads=threads, resume=resume,
                         progress=progress, log=log, connect_s=connect_s,
                         allow_uncertified=allow_uncertified)
+
+
+#: the largest campaign: closed-loop steps over every run and controller, and chunks
+MAX_CAMPAIGN_STEPS = 10**13
+MAX_CHUNKS = 100_000
+
+
+def check_campaign_size(spec: CampaignSpec, simulation) -> None:
+    """Refuse a campaign too large to run or to record, before anything is allocated.
+
+    Raises
+    ------
+    InputError
+        Naming ``runs`` or ``chunk_size`` of [campaign]: more than :data:`MAX_CHUNKS` chunks
+        (the manifest lists each), or more than :data:`MAX_CAMPAIGN_STEPS` steps in all.
+    """
+    if spec.n_chunks > MAX_CHUNKS:
+        raise InputError(f"{spec.runs} runs in chunks of {spec.chunk_size} make "
+                         f"{spec.n_chunks} chunks; the limit is {MAX_CHUNKS}: raise chunk_size",
+                         name="chunk_size", owner="CampaignSpec")
+    step = spec.step or simulation.step
+    horizon = spec.horizon or simulation.horizon
+    steps = spec.runs * len(spec.controllers) * max(1, int(min(horizon / step, 1e15)))
+    if steps > MAX_CAMPAIGN_STEPS:
+        raise InputError(f"{spec.runs} runs x {len(spec.controllers)} controllers x "
+                         f"{horizon / step:.3g} steps is more than {MAX_CAMPAIGN_STEPS:.0e} steps "
+                         "(days of computing): lower runs or the horizon", name="runs",
+                         owner="CampaignSpec")
 
 
 def _run(cfg, spec, out, *, client, threads, resume, progress, log, connect_s,
@@ -163,12 +198,8 @@ def _run(cfg, spec, out, *, client, threads, resume, progress, log, connect_s,
 
     store = CampaignStore(out)  # out: the OutputFolder
     key = spec_digest(cfg.raw)
-    if resume and store.manifest_path.exists() and store.read_manifest().get("key") == key:
-        # the saved plan: the same designs bit for bit, whatever the LMI solver does today
-        plan = CampaignPlan.from_dict(store.read_plan(), cfg.rebuild)
-        info = store.read_manifest().get("designs", {})
-    else:
-        plan, info = build_plan(cfg, spec, log=log, allow_uncertified=allow_uncertified)
+    # designed again on resume too: the stored plan is used only when it is this one
+    plan, info = build_plan(cfg, spec, log=log, allow_uncertified=allow_uncertified)
     header = {"key": key, "config": cfg.path, "runs": spec.runs, "seed": spec.seed,
               "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
               "controllers": list(spec.controllers), "designs": info,
@@ -176,9 +207,10 @@ def _run(cfg, spec, out, *, client, threads, resume, progress, log, connect_s,
     manifest = store.open(header, plan.to_dict(), resume=resume)
     n_ctrl = len(plan.controllers)
     done = store.finished_chunks(manifest, lambda k: n_ctrl * (spec.chunk_len(k)))
+    todo = [k for k in range(spec.n_chunks) if k not in done]
+    out.check_writes(store.chunk_path(k) for k in todo)  # before the manifest changes
     manifest["chunks"] = {str(k): v for k, v in sorted(done.items())}
     store.update_manifest(manifest)
-    todo = [k for k in range(spec.n_chunks) if k not in done]
     runs_done = start_done = sum(spec.chunk_len(k) for k in done)
     if done:
         log(f"resuming: {len(done)} of {spec.n_chunks} chunks already done")
@@ -229,14 +261,40 @@ def _execute(plan: CampaignPlan, todo: list, *, client, threads, log, timing):
     yield from _execute_dask(plan, todo, client, log=log, timing=timing)
 
 
-def check_executor(scheduler: str | None, workers: int | None, **local: int | None) -> None:
-    """A Dask scheduler or a local cluster of ``workers``, not both; every count >= 1
-    (``local``: the executor's own counts, e.g. ``threads`` or ``processes``)."""
+def check_executor(scheduler: str | None, workers: int | None,
+                   **local: int | None) -> dict:
+    """A Dask scheduler, a local cluster of ``workers`` or the local executor (``local``: its
+    own counts, e.g. ``threads`` or ``processes``), one of them; every count >= 1. A local
+    count above the machine's cores is capped at them with a warning (more threads or
+    processes than cores only compete for them); ``workers`` is the user's explicit choice
+    of a cluster, so it is kept, with a warning.
+
+    Returns
+    -------
+    dict
+        The local counts to use (None: the default, every core).
+    """
     if scheduler is not None and workers is not None:
         raise InputError("give scheduler or workers, not both", name="workers")
     for name, v in {"workers": workers, **local}.items():
         if v is not None and v < 1:
             raise InputError(f"expected a number >= 1, got {v}", name=name)
+    given = [name for name, v in local.items() if v is not None]
+    if given and (scheduler is not None or workers is not None):
+        other = "scheduler" if scheduler is not None else "workers"
+        raise InputError(f"applies to the local executor only, not with {other}: give one",
+                         name=given[0])
+    cores = os.cpu_count() or 1
+    out = dict(local)
+    for name, v in local.items():
+        if v is not None and v > cores:
+            log.warning("%s %d is more than the %d cores of this machine: using %d",
+                        name, v, cores, cores)
+            out[name] = cores
+    if workers is not None and workers > cores:
+        log.warning("workers %d is more than the %d cores of this machine: the workers will "
+                    "compete for them", workers, cores)
+    return out
 
 
 @contextlib.contextmanager

@@ -11,25 +11,78 @@ that exists is whole. Its checksum enters the manifest (``pending``) *before* th
 ``chunks`` after it, so on resume a chunk is used only when the manifest knows its checksum: a
 kill between rename and update loses nothing, and a chunk file the campaign did not write is
 never used (nor deleted). Only fuzzysmc's own leftover temporaries (``.fuzzysmc-tmp-*``) are
-removed. The folder is an :class:`~fuzzysmc._io.OutputFolder` of kind ``campaign``.
+removed. The folder is an :class:`~fuzzysmc._io.OutputFolder` of kind ``campaign``: nothing
+below it is reached through a link, and the manifest, the plan and each chunk are read back
+only when they are fuzzysmc's own unchanged files (size and SHA-256 of the ownership record),
+bounded in size and depth, and checked field by field (:func:`check_manifest`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
 
-from .._io import TMP_PREFIX, OutputFolder, write_bytes_atomic, write_json_atomic
-from .._json import tag_floats, untag_floats
-from ..errors import OutputError
+from .._io import OutputFolder, write_bytes_atomic, write_json_atomic
+from .._json import read_json, tag_floats, untag_floats
+from ..errors import InputError, OutputError
 
-__all__ = ["CampaignStore", "FORMAT"]
+__all__ = ["CampaignStore", "FORMAT", "CAMPAIGN_FILES", "check_manifest"]
 
 FORMAT = 1
+
+#: every file a campaign writes into its folder (declared to its OutputFolder)
+CAMPAIGN_FILES = ("manifest.json", "plan.json", "chunks", "chunks/chunk-*.parquet",
+                  "summary.json", "summary.md", "envelope.png", "histograms.png")
+
+_SHA = re.compile(r"[0-9a-f]{64}")
+#: header fields of the manifest and their JSON types
+_HEADER_TYPES = {"key": str, "runs": int, "seed": int, "chunk_size": int, "n_chunks": int,
+                 "controllers": list, "designs": dict, "step": float, "horizon": float}
+
+
+def check_manifest(manifest, header: dict, path: Path) -> dict:
+    """The manifest read from ``path``, checked field by field against this campaign's
+    ``header`` (the config's hash, seed, runs, chunking, controllers, step and horizon).
+
+    Raises
+    ------
+    InputError
+        Naming the file and the entry: a missing or mistyped field, a chunk entry that is not
+        ``{"rows": int, "sha256": hex}``, or a header that is not this campaign's.
+    """
+    def bad(entry: str, why: str):
+        return InputError(why, file=str(path), name=entry)
+
+    if manifest.get("format") != FORMAT:
+        raise bad("format", f"expected {FORMAT}, got {str(manifest.get('format'))[:40]}")
+    for name, kind in _HEADER_TYPES.items():
+        value = manifest.get(name)
+        ok = isinstance(value, kind) or (kind is float and isinstance(value, int))
+        if not ok or isinstance(value, bool):
+            raise bad(name, f"expected a JSON {kind.__name__}, got {type(value).__name__}")
+    for name in ("key", "seed", "runs", "chunk_size", "n_chunks", "controllers", "step",
+                 "horizon"):
+        if manifest[name] != header[name]:
+            raise bad(name, f"{str(manifest[name])[:60]} is not this campaign's "
+                      f"{str(header[name])[:60]} (another config, seed or edited file): choose "
+                      "another --out")
+    for entry in ("chunks", "pending"):
+        table = manifest.get(entry, {})
+        if not isinstance(table, dict):
+            raise bad(entry, f"expected a JSON object, got {type(table).__name__}")
+        for k, v in table.items():
+            sha = v.get("sha256") if entry == "chunks" and isinstance(v, dict) else v
+            rows = v.get("rows") if entry == "chunks" and isinstance(v, dict) else 0
+            if not (k.isdigit() and int(k) < header["n_chunks"] and isinstance(sha, str)
+                    and _SHA.fullmatch(sha) and isinstance(rows, int)):
+                raise bad(f"{entry}.{k[:20]}", "expected a chunk number of this campaign with "
+                          "its SHA-256" + (" and rows" if entry == "chunks" else ""))
+    manifest.setdefault("pending", {})
+    return manifest
 
 
 def _table(columns: dict):
@@ -76,13 +129,14 @@ class CampaignStore:
             A new campaign where one exists (without ``--resume``), ``--resume`` where there is
             no campaign, or one of another config or seed.
         """
-        exists = self.manifest_path.exists() and self.folder.owns(self.manifest_path)
+        exists = self.folder.owns(self.manifest_path)
         if exists and not resume and not self.folder.force:
             raise OutputError(f"{self.root} already holds a campaign: pass --resume to continue "
                               "it, or choose another --out")
         if resume and not exists:
             raise OutputError(f"no campaign of fuzzysmc to resume in {self.root} (no "
-                              "manifest.json written by it)", argument="resume")
+                              "manifest.json written by it, or one changed since)",
+                              argument="resume")
         if exists and resume:
             manifest = self.read_manifest()
             for field in ("key", "seed"):
@@ -90,9 +144,10 @@ class CampaignStore:
                     what = "config" if field == "key" else "seed"
                     raise OutputError(
                         f"{self.root} holds a campaign of another {what} ({field} "
-                        f"{manifest.get(field)}, this one {header[field]}): choose another --out",
-                        argument="resume")
-            manifest.setdefault("pending", {})
+                        f"{str(manifest.get(field))[:40]}, this one {header[field]}): choose "
+                        "another --out", argument="resume")
+            manifest = check_manifest(manifest, header, self.manifest_path)
+            self.check_plan(plan)
             return manifest
         self.folder.makedirs("chunks")
         write_json_atomic(self.root / "plan.json", tag_floats(plan))  # inf kept exactly
@@ -101,13 +156,28 @@ class CampaignStore:
         return manifest
 
     def read_manifest(self) -> dict:
-        try:
-            return json.loads(self.manifest_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise OutputError(f"cannot read {self.manifest_path} ({exc})", argument="resume") from None
+        """The manifest as JSON (bounded; its fields are checked by :func:`check_manifest`)."""
+        return read_json(self.manifest_path, what="campaign manifest")
 
     def read_plan(self) -> dict:
-        return untag_floats(json.loads((self.root / "plan.json").read_text()))
+        path = self.root / "plan.json"
+        if not self.folder.owns(path):
+            raise InputError("not the plan fuzzysmc wrote for this campaign (missing, or "
+                             "changed since): choose another --out", file=str(path))
+        return untag_floats(read_json(path, what="campaign plan"))
+
+    def check_plan(self, plan: dict) -> None:
+        """The stored plan must be the one this config gives today (``plan``, redesigned): a
+        plan.json edited by hand, or made by another config, is refused."""
+        path = self.root / "plan.json"
+        stored = self.read_plan()
+        ours = untag_floats(tag_floats(plan))
+        fields = ("key", "config_raw", "controllers", "simulation")
+        for name in fields:
+            if _canonical(stored.get(name)) != _canonical(ours.get(name)):
+                raise InputError("is not the plan this config gives (edited by hand, or "
+                                 "designed by another version): choose another --out",
+                                 file=str(path), name=name)
 
     # -- chunks ---------------------------------------------------------------------------
     def finished_chunks(self, manifest: dict, expected_rows) -> dict:
@@ -119,15 +189,15 @@ class CampaignStore:
         """
         import pyarrow.parquet as pq
 
-        for tmp in [*self.chunks.glob(f"{TMP_PREFIX}*"), *self.root.glob(f"{TMP_PREFIX}*")]:
-            tmp.unlink(missing_ok=True)  # fuzzysmc's own writes cut short by a kill
+        self.folder.remove_temporaries()  # fuzzysmc's own writes cut short by a kill
+        self.folder.remove_temporaries("chunks")
         done = {}
         known = {**manifest.get("pending", {}), **{k: v.get("sha256")
                                                      for k, v in manifest["chunks"].items()}}
         for key, sha in sorted(known.items()):
             k = int(key)
             path = self.chunk_path(k)
-            if not path.exists() or _sha(path) != sha:
+            if not self.folder.owns(path) or _sha(path) != sha:
                 continue
             try:
                 rows = pq.ParquetFile(path).metadata.num_rows
@@ -165,8 +235,17 @@ class CampaignStore:
         paths = [self.chunk_path(int(k)) for k in sorted(manifest["chunks"], key=int)]
         if not paths:
             raise OutputError(f"no chunks in {self.chunks}")
+        for path in paths:
+            if self.folder.files and not self.folder.owns(path):
+                raise OutputError(f"{path} is not the chunk fuzzysmc wrote (changed since)")
         return pa.concat_tables([pq.read_table(p) for p in paths])
 
 
 def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _canonical(obj) -> str:
+    import json
+
+    return json.dumps(obj, sort_keys=True, default=str)

@@ -1,5 +1,6 @@
 """Simulation layer: the compiled closed-loop engine, its NumPy reference, results, metrics."""
 
+from ._cbuild import NoCompilerError, require_compiler
 from ._disturbance import PRESETS, Disturbance, preset_disturbance, preset_sinusoids
 from ._engine import ControllerSpec, feedback_controller, prepare, run, simulate, smc_controller
 from ._options import SimulationOptions
@@ -18,4 +19,6 @@ __all__ = [
     "simulate",
     "SimulationOptions",
     "SimulationResult",
+    "require_compiler",
+    "NoCompilerError",
 ]

@@ -3,7 +3,12 @@
 The cache key is the SHA-256 of exactly what the shared library depends on: the generated
 source, the compiler's identity (its ``--version`` banner) and the flags. A library is compiled
 to a temporary file in the cache folder (``FUZZYSMC_CACHE``/c, default ``~/.cache/fuzzysmc/c``)
-and renamed into place, so concurrent processes never see half a file. cffi releases the GIL
+and renamed into place, so concurrent processes never see half a file. Nothing cached is
+trusted: the folder must be this user's and writable by no one else (0700 when created), and
+beside each ``fz_<key>.so`` a ``fz_<key>.sha256`` holds the SHA-256 of the library as it was
+compiled; a library is loaded only from the bytes that were hashed (a private copy checked
+before ``dlopen``), so a truncated, replaced or foreign library is never loaded: it is
+compiled again. cffi releases the GIL
 while ``fz_run`` runs, so threads run loops in parallel.
 
 Flags: ``-O3 -fno-tree-vectorize`` (measured on the paper loop: the SLP vectoriser's shuffles
@@ -26,9 +31,10 @@ import time
 from pathlib import Path
 
 from .._io import cache_dir
-from ..errors import SimulationError
+from ..errors import MachineError, SimulationError
 
-__all__ = ["FLAGS", "find_compiler", "load_library", "ffi", "NoCompilerError"]
+__all__ = ["FLAGS", "find_compiler", "require_compiler", "load_library", "ffi",
+           "NoCompilerError"]
 
 log = logging.getLogger(__name__)
 
@@ -77,26 +83,122 @@ def find_compiler(cc: str | None = None) -> tuple[str, str] | None:
     return None
 
 
-def _compile(compiler: str, source: str, target: Path) -> None:
-    folder = target.parent
-    fd, tmp_c = tempfile.mkstemp(dir=folder, prefix=".src-", suffix=".c")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(source)
-    fd, tmp_so = tempfile.mkstemp(dir=folder, prefix=".lib-", suffix=".so")
-    os.close(fd)
+def require_compiler() -> tuple[str, str]:
+    """``(path, identity)`` of the C compiler, or :class:`NoCompilerError` with what to do."""
+    comp = find_compiler()
+    if comp is None:
+        raise NoCompilerError("no C compiler found (set CC, or install gcc or clang): the "
+                              "compiled engine needs one")
+    return comp
+
+
+_TRIVIAL = "int fz_trivial(void) { return 0; }\n"
+
+
+def _run_compiler(compiler: str, source: str, folder: Path, what: str) -> Path:
+    """Compile ``source`` to a temporary library in ``folder``; returns its path."""
+    tmp_c = tmp_so = None
     try:
-        proc = subprocess.run([compiler, *FLAGS, "-o", tmp_so, tmp_c, "-lm"],
-                              capture_output=True, text=True, timeout=600)
+        fd, tmp_c = tempfile.mkstemp(dir=folder, prefix=".src-", suffix=".c")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(source)
+        fd, tmp_so = tempfile.mkstemp(dir=folder, prefix=".lib-", suffix=".so")
+        os.close(fd)
+        try:
+            proc = subprocess.run([compiler, *FLAGS, "-o", tmp_so, tmp_c, "-lm"],
+                                  capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.SubprocessError) as exc:
+            raise MachineError(f"the C compiler {compiler} could not be run ({exc}); set CC "
+                               "to a working compiler (gcc or clang)") from None
         if proc.returncode != 0:
             err = proc.stderr.strip().splitlines()
-            raise SimulationError("the C compiler rejected the generated closed loop (a bug: "
-                                  f"please report it): {err[0] if err else proc.returncode}")
-        os.chmod(tmp_so, 0o755)
-        os.replace(tmp_so, target)
+            raise _CompileFailed(err[0] if err else f"exit code {proc.returncode}")
+        done, tmp_so = Path(tmp_so), None
+        return done
+    except OSError as exc:
+        raise MachineError(f"cannot compile the {what} in {folder} ({exc.strerror or exc}); "
+                           "free some space or set FUZZYSMC_CACHE to another folder") from None
     finally:
         for tmp in (tmp_c, tmp_so):
-            if os.path.exists(tmp):
+            if tmp is not None and os.path.exists(tmp):
                 os.unlink(tmp)
+
+
+class _CompileFailed(Exception):
+    pass
+
+
+def _compile(compiler: str, source: str, target: Path, what: str) -> str:
+    """Compile ``source`` into ``target`` (atomically); returns the library's SHA-256.
+
+    Raises
+    ------
+    MachineError
+        The compiler fails on a trivial program too: the machine's compiler, not fuzzysmc.
+    SimulationError
+        The compiler rejects the generated code only (a bug of fuzzysmc).
+    """
+    try:
+        tmp_so = _run_compiler(compiler, source, target.parent, what)
+    except _CompileFailed as exc:
+        try:
+            _run_compiler(compiler, _TRIVIAL, target.parent, "test program").unlink()
+        except _CompileFailed as trivial:
+            raise MachineError(f"the C compiler {compiler} fails even on a one-line program "
+                               f"({trivial}); set CC to a working compiler (gcc or clang)"
+                               ) from None
+        raise SimulationError(f"the C compiler rejected the generated {what} (a bug: please "
+                              f"report it): {exc}") from None
+    try:
+        digest = hashlib.sha256(tmp_so.read_bytes()).hexdigest()
+        os.chmod(tmp_so, 0o700)
+        os.replace(tmp_so, target)
+        _write_digest(target, digest)
+    except OSError as exc:
+        raise MachineError(f"cannot store the compiled {what} in {target.parent} "
+                           f"({exc.strerror or exc}); free some space or set FUZZYSMC_CACHE "
+                           "to another folder") from None
+    finally:
+        if tmp_so.exists():
+            tmp_so.unlink()
+    return digest
+
+
+def _digest_path(target: Path) -> Path:
+    return target.with_suffix(".sha256")
+
+
+def _write_digest(target: Path, digest: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".sha-", suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(digest + "\n")
+    os.replace(tmp, _digest_path(target))
+
+
+def _verified_copy(target: Path) -> Path | None:
+    """A private copy of the cached library whose bytes have the recorded SHA-256, or None
+    (missing, truncated, replaced, no record): loading the copy means loading exactly the
+    bytes that were checked, whatever happens to the cache file meanwhile."""
+    try:
+        recorded = _digest_path(target).read_text()[:65].strip()
+        data = target.read_bytes()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if hashlib.sha256(data).hexdigest() != recorded:
+        return None
+    folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".load-"))  # 0700, ours
+    copy = folder / target.name
+    copy.write_bytes(data)
+    os.chmod(copy, 0o700)
+    return copy
+
+
+def _dlopen(cdef, copy: Path):
+    """dlopen the private copy, then remove it (the mapping stays)."""
+    try:
+        return ffi(cdef).dlopen(str(copy))
+    finally:
+        shutil.rmtree(copy.parent, ignore_errors=True)
 
 
 def load_library(source: str, *, what: str = "closed loop", cdef: str | None = None):
@@ -109,11 +211,7 @@ def load_library(source: str, *, what: str = "closed loop", cdef: str | None = N
     NoCompilerError
         When no C compiler is found (set ``CC`` or install gcc/clang).
     """
-    comp = find_compiler()
-    if comp is None:
-        raise NoCompilerError("no C compiler found (set CC, or install gcc or clang): the "
-                              "compiled engine needs one")
-    path, identity = comp
+    path, identity = require_compiler()
     key = hashlib.sha256("\0".join([source, identity, " ".join(FLAGS), cdef or ""]).encode()
                          ).hexdigest()[:24]
     with _LOCK:
@@ -121,11 +219,20 @@ def load_library(source: str, *, what: str = "closed loop", cdef: str | None = N
         if lib is not None:
             return lib
         target = cache_dir("c") / f"fz_{key}.so"
-        if not target.exists():
+        copy = _verified_copy(target)
+        if copy is None:
+            if target.exists():
+                log.info("the cached %s does not match its recorded SHA-256 (truncated or "
+                         "replaced): compiling it again", target.name)
             t0 = time.perf_counter()
             log.info("compiling the %s (C, %d lines) ...", what, source.count("\n"))
-            _compile(path, source, target)
+            _compile(path, source, target, what)
             log.info("compiled in %.2f s: %s", time.perf_counter() - t0, target.name)
-        lib = ffi(cdef).dlopen(str(target))
+            copy = _verified_copy(target)
+            if copy is None:
+                raise MachineError(f"the compiled {what} in {target.parent} changed right "
+                                   "after it was written; set FUZZYSMC_CACHE to a folder only "
+                                   "you can write")
+        lib = _dlopen(cdef, copy)
         _LOADED[key] = lib
         return lib
