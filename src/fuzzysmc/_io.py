@@ -26,6 +26,7 @@ Output folder policy (README, "Output folders"):
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fnmatch
 import hashlib
@@ -305,10 +306,8 @@ class OutputFolder:
 
     def _release(self) -> None:
         if self._lock_fd is not None:
-            try:
+            with contextlib.suppress(OSError):
                 os.unlink(self.path / LOCK_FILE)
-            except OSError:
-                pass
             os.close(self._lock_fd)
             self._lock_fd = None
         for p in self._created:  # nearest first: leave nothing behind of an unused folder
@@ -471,10 +470,8 @@ class OutputFolder:
                     self.files.pop(rel)
                 else:
                     self.files[rel] = previous
-                try:
+                with contextlib.suppress(OSError, OutputError, MachineError):
                     self._save()
-                except (OSError, OutputError, MachineError):
-                    pass
             raise
         self._wrote = True
 

@@ -10,10 +10,13 @@ import numpy as np
 from ._expr import convert, excerpt, parse, safe_power
 from .errors import DimensionError, InputError
 
-__all__ = ["as_matrix", "as_vector", "eval_number"]
+__all__ = ["as_matrix", "as_vector", "eval_number", "CONSTANTS", "FUNCTIONS"]
 
 _NAMES = {"pi": math.pi, "e": math.e}
 _FUNCS = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "exp": math.exp}
+#: the named constants and the functions a number written as an expression may use
+CONSTANTS = tuple(_NAMES)
+FUNCTIONS = tuple(_FUNCS)
 
 
 def _number(text: str, key: str, names: dict | None = None) -> float:

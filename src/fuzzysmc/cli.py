@@ -19,6 +19,7 @@ from .errors import (
     ConfigError,
     FuzzySMCError,
     InputError,
+    MachineError,
     OutputError,
     UncertifiedDesignError,
 )
@@ -140,10 +141,26 @@ def _show_progress() -> None:
         logger.propagate = False
 
 
+#: exit code of a command stopped by Ctrl-C (128 + SIGINT, the shell's convention)
+EXIT_INTERRUPTED = 130
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     args = _build_parser().parse_args(argv)
     _show_progress()
+    try:
+        with _WarningsAsNotes():
+            return _run(args)
+    except KeyboardInterrupt:
+        resumable = " (--resume continues it)" if args.command == "campaign" else ""
+        print(f"fuzzysmc: interrupted; finished files are kept, nothing half-written"
+              f"{resumable}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _run(args) -> int:
+    """The command, with every fuzzysmc error mapped to its exit code and one line."""
     try:
         return _COMMANDS[args.command](args)
     except UncertifiedDesignError as exc:  # a verdict, not bad input
@@ -156,16 +173,44 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fuzzysmc: error: {_FLAGS.get(exc.argument, exc.argument)}: {exc.detail}",
               file=sys.stderr)
         return 2
+    except MachineError as exc:
+        print(f"fuzzysmc: error: environment: {exc.detail}", file=sys.stderr)
+        return 2
     except FuzzySMCError as exc:
         print(f"fuzzysmc: error: {exc}", file=sys.stderr)
         return 2
+
+
+class _WarningsAsNotes:
+    """Python warnings raised by the libraries underneath (NumPy's RuntimeWarning on an
+    overflow, matplotlib's) never reach stderr as warnings: the verdicts and messages of
+    fuzzysmc already say what they mean (a diverged run, a non-finite metric); each distinct
+    one is logged once as a debug note."""
+
+    def __enter__(self):
+        import warnings
+
+        self._ctx = warnings.catch_warnings(record=True)
+        self._seen = self._ctx.__enter__()
+        warnings.simplefilter("always")
+        self._errstate = np.errstate(all="ignore")
+        self._errstate.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self._errstate.__exit__(*exc)
+        self._ctx.__exit__(*exc)
+        log = logging.getLogger("fuzzysmc.cli")
+        for text in sorted({f"{w.category.__name__}: {w.message}" for w in self._seen}):
+            log.debug("library warning: %s", text)
+        return False
 
 
 #: library arguments that are command-line flags
 _FLAGS = {"workers": "--workers", "threads": "--threads", "scheduler": "--scheduler",
           "design": "--design", "resume": "--resume", "out": "--out", "processes": "--processes",
           "precision": "--precision", "period": "--period", "prefix": "--name",
-          "allow_uncertified": "--allow-uncertified"}
+          "allow_uncertified": "--allow-uncertified", "save": "--save"}
 
 
 def _input_error_text(exc: InputError, args) -> str:
@@ -282,18 +327,31 @@ def _cmd_design(args) -> int:
     from .design import cross_check, design_surface
 
     cfg = load_config(args.config)
+    if args.save is not None:
+        _check_save_path(args.save)
     opts = _design_options(cfg, args)
     res = design_surface(cfg.model, opts)
     out = res.to_dict()
     if args.cross_check:
         out["cross_check"] = cross_check(cfg.model, opts, args.cross_check, res)
-    if args.save:
+    if args.save is not None:
         res.save(args.save)
     if args.json:
         print(strict_json(out))
     else:
         _print_design(res, out.get("cross_check"))
     return 0 if res.certified else 1
+
+
+def _check_save_path(path: str) -> None:
+    """``--save FILE`` names a file in an existing folder (checked before the design)."""
+    target = Path(path)
+    if not path.strip() or path.endswith(("/", "\\")):
+        raise InputError(f"expected a file name, got {path!r}", name="save")
+    if target.is_dir():
+        raise InputError(f"{path} is a folder; expected a file name", name="save")
+    if not target.absolute().parent.is_dir():
+        raise InputError(f"the folder of {path} does not exist", name="save")
 
 
 def _print_design(res, cc) -> None:
@@ -328,6 +386,14 @@ def _g(x) -> str:
     return "0" if text in ("-0", "0") else text
 
 
+def _load_design(path: str, cfg):
+    """A saved design, rechecked on its own and then for the config's model (shapes, the rule
+    matrices, the certificate recomputed on them): a design for another model is refused."""
+    from .design import DesignResult, for_model
+
+    return for_model(DesignResult.load(path), cfg.model.A, cfg.model.B, source=path)
+
+
 def _controller_for(cfg, design_res, allow_uncertified: bool):
     from .sim import smc_controller
 
@@ -337,14 +403,15 @@ def _controller_for(cfg, design_res, allow_uncertified: bool):
 
 def _cmd_simulate(args) -> int:
     from .config import load_config
-    from .design import DesignResult, design_surface
+    from .design import design_surface
     from .sim._options import check_memory
 
     cfg = load_config(args.config)
-    loaded = DesignResult.load(args.design) if args.design else None
-    from .sim import simulate
+    loaded = _load_design(args.design, cfg) if args.design else None
+    from .sim import TRAJECTORY_FILES, simulate
 
-    with OutputFolder(args.out, "simulate", force=args.force) as folder:  # checked before work
+    outputs = TRAJECTORY_FILES if args.csv else TRAJECTORY_FILES[:1]
+    with OutputFolder(args.out, "simulate", force=args.force, outputs=outputs) as folder:
         check_memory(cfg.simulation, cfg.model)
         res = loaded or design_surface(cfg.model, _design_options(cfg, args))
         spec = _controller_for(cfg, res, args.allow_uncertified)
@@ -388,7 +455,9 @@ def _cmd_report(args) -> int:
                               file=cfg.path, key=sec)
     if cfg.simulation.x0 is None:
         raise ConfigError("a report needs an initial state", file=cfg.path, key="simulation.x0")
-    with OutputFolder(args.out, "report", force=args.force) as folder:
+    from .analysis import REPORT_FILES
+
+    with OutputFolder(args.out, "report", force=args.force, outputs=REPORT_FILES) as folder:
         check_memory(cfg.simulation, cfg.model)
 
         def progress(line: str) -> None:
@@ -438,7 +507,9 @@ def _cmd_compare(args) -> int:
     cfg = load_config(args.config)
     if cfg.simulation.x0 is None:
         raise ConfigError("compare needs an initial state", file=cfg.path, key="simulation.x0")
-    with OutputFolder(args.out, "compare", force=args.force) as folder:
+    from .analysis import COMPARE_FILES
+
+    with OutputFolder(args.out, "compare", force=args.force, outputs=COMPARE_FILES) as folder:
         check_memory(cfg.simulation, cfg.model)
         summary = run_comparison(cfg, folder.path, allow_uncertified=args.allow_uncertified)
     if args.json:
@@ -548,7 +619,7 @@ def _cmd_export(args) -> int:
     from ._io import write_bytes_atomic, write_text_atomic
     from .config import load_config
     from .deploy import check_identifier, controller_c, controller_fmu, plant_fmu
-    from .design import DesignResult, design_surface
+    from .design import design_surface
 
     cfg = load_config(args.config)
     if args.name is None:
@@ -565,8 +636,8 @@ def _cmd_export(args) -> int:
                                  "or period; its FMU exchanges doubles)", name=flag)
 
         plant = cfg.plant if cfg.plant is not None else TSPlant(cfg.model)
-        with OutputFolder(args.out, "export", force=args.force) as folder:
-            folder.check_writes([f"{args.name}.fmu"])
+        with OutputFolder(args.out, "export", force=args.force,
+                          outputs=[f"{args.name}.fmu"]) as folder:
             data = plant_fmu(plant, model_id=args.name, x0=cfg.simulation.x0)
             write_bytes_atomic(folder.path / f"{args.name}.fmu", data)
         print(f"wrote {Path(args.out) / (args.name + '.fmu')} (FMI 2.0 model exchange)")
@@ -582,9 +653,8 @@ def _cmd_export(args) -> int:
                          name="precision")
     names = ([f"{args.name}.h", f"{args.name}.c"] if args.target == "c"
              else [f"{args.name}.fmu"])
-    with OutputFolder(args.out, "export", force=args.force) as folder:
-        folder.check_writes(names)
-        res = DesignResult.load(args.design) if args.design else design_surface(
+    with OutputFolder(args.out, "export", force=args.force, outputs=names) as folder:
+        res = _load_design(args.design, cfg) if args.design else design_surface(
             cfg.model, cfg.design)
         spec = _controller_for(cfg, res, args.allow_uncertified)
         cert = res.certificate

@@ -82,6 +82,16 @@ class InputError(FuzzySMCError, ValueError):
         self.detail = one_line(message)
         super().__init__(self._compose())
 
+    def prefixed(self, text: str) -> InputError:
+        """A copy of this error whose detail starts with ``text`` (where it happened, e.g.
+        "at the sweep point a = 2, b = 0: ")."""
+        import copy
+
+        new = copy.copy(self)
+        new.detail = one_line(f"{text}{self.detail}")
+        new.args = (new._compose(),)
+        return new
+
     def _where(self) -> str:
         if not self.name:
             return ""

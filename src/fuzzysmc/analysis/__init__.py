@@ -2,10 +2,16 @@
 as data, and the figures and documents they write."""
 
 from ._claims import CLAIM_METRICS, COMPARISONS, Claim, evaluate_claims
-from ._compare import CONTROLLERS, CompareOptions, build_controllers, run_comparison
+from ._compare import (
+    COMPARE_FILES,
+    CONTROLLERS,
+    CompareOptions,
+    build_controllers,
+    run_comparison,
+)
 from ._report import Document
-from ._study import PaperSpec, build_report, run_report
+from ._study import REPORT_FILES, PaperSpec, build_report, run_report
 
 __all__ = ["run_comparison", "build_controllers", "CompareOptions", "CONTROLLERS", "run_report",
            "build_report", "PaperSpec", "Claim", "evaluate_claims", "CLAIM_METRICS",
-           "COMPARISONS", "Document"]
+           "COMPARISONS", "Document", "REPORT_FILES", "COMPARE_FILES"]

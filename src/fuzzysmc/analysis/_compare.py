@@ -259,6 +259,10 @@ def build_controllers(cfg, opts: CompareOptions, *, only_listed: bool = False,
     return specs, designs, fixed
 
 
+#: every file a comparison writes into its folder (declared to its OutputFolder)
+COMPARE_FILES = ("compare.md", "compare.json", "compare_*.png")
+
+
 def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
                    allow_uncertified: bool = False) -> dict:
     """Design every controller, run every scenario, write the table, JSON and figures.

@@ -348,6 +348,12 @@ def _errata(paper: PaperSpec, results: dict) -> list[str]:
     return out
 
 
+#: every file a report writes into its folder (declared to its OutputFolder)
+REPORT_FILES = ("report.md", "report.html", "results.json", "trajectory.npz",
+                "fig1_states.png", "fig1_states.svg", "fig2_control.png", "fig2_control.svg",
+                "sliding.png", "gains.png", "memberships.png", "paper_surface.png")
+
+
 def _figures(setup, out: Path, sim, paper_sim, results) -> dict:
     names: dict[str, dict] = {}
     if sim is None:

@@ -2,9 +2,10 @@
 
 from ._runner import CampaignProgress, build_plan, run_campaign
 from ._spec import CampaignSpec, Distribution, sample_run
-from ._store import CampaignStore
-from ._sweep import SWEEP_KEYS, TARGETS, SweepSpec, run_sweep, sweep_points
+from ._store import CAMPAIGN_FILES, CampaignStore
+from ._sweep import SWEEP_FILES, SWEEP_KEYS, TARGETS, SweepSpec, run_sweep, sweep_points
 
 __all__ = ["run_campaign", "build_plan", "CampaignProgress", "CampaignSpec", "Distribution",
            "sample_run", "CampaignStore",
-           "SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS"]
+           "SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS", "CAMPAIGN_FILES",
+           "SWEEP_FILES"]

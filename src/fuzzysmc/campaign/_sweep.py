@@ -27,6 +27,7 @@ from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_tex
 from .._options import REQUIRED, Key, default_of
 from ..design import RELAXATIONS, FeasibilityProblem, prove_full_rank, shape_constraints
 from ..design import get_relaxation as _get_relaxation
+from ..errors import InputError
 from ._runner import CampaignProgress, check_executor, dask_client
 
 __all__ = ["SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS"]
@@ -122,11 +123,24 @@ def _point(spec: SweepSpec, model) -> dict:
 
 
 def run_chunk(spec: SweepSpec, model_at: Callable, points: list[dict]) -> list[dict]:
-    """The results of ``points`` (``model_at(values) -> TSModel``)."""
-    return [{"values": values, **_point(spec, model_at(values))} for values in points]
+    """The results of ``points`` (``model_at(values) -> TSModel``); a model that cannot be
+    built at a point (a division by zero in an entry) is an input error naming the point."""
+    out = []
+    for values in points:
+        try:
+            model = model_at(values)
+        except InputError as exc:
+            where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+            raise exc.prefixed(f"at the sweep point {where}: ") from None
+        out.append({"values": values, **_point(spec, model)})
+    return out
 
 
 # -- the driver ----------------------------------------------------------------------------
+#: every file a sweep writes into its folder (declared to its OutputFolder)
+SWEEP_FILES = ("sweep.json", "sweep.csv", "sweep.png", "sweep.svg")
+
+
 def run_sweep(spec: SweepSpec, model_at: Callable, out: str | os.PathLike, *,
               config: str = "", processes: int | None = None, scheduler: str | None = None,
               workers: int | None = None,
@@ -145,10 +159,10 @@ def run_sweep(spec: SweepSpec, model_at: Callable, out: str | os.PathLike, *,
     progress : callable, optional
         Called with a :class:`CampaignProgress` after each chunk.
     """
-    check_executor(scheduler, workers, processes=processes)
+    processes = check_executor(scheduler, workers, processes=processes)["processes"]
     points = sweep_points(spec)
     chunks = [points[k:k + spec.chunk_size] for k in range(0, len(points), spec.chunk_size)]
-    with OutputFolder(out, "sweep", force=force) as folder:
+    with OutputFolder(out, "sweep", force=force, outputs=SWEEP_FILES) as folder:
         t0 = time.perf_counter()
         with dask_client(scheduler, workers) as client:
             results = _execute(spec, model_at, chunks, len(points), client=client,
@@ -182,11 +196,21 @@ def _execute(spec, model_at, chunks, total, *, client, processes, progress, t0):
     else:
         # spawned, not forked: forking a process with threads (BLAS, Dask) can deadlock
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=processes or os.cpu_count(), mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=processes or os.cpu_count(), mp_context=ctx,
+                                 initializer=_ignore_interrupts) as pool:
             futures = {pool.submit(run_chunk, spec, model_at, c): k for k, c in enumerate(chunks)}
             for fut in as_completed(futures):
                 report(futures[fut], fut.result())
     return [p for chunk in results for p in chunk]
+
+
+def _ignore_interrupts() -> None:
+    """Worker processes leave Ctrl-C to the parent (which stops them and exits with 130):
+    the terminal's SIGINT reaches the whole process group, and each worker would print a
+    traceback."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _summary(spec: SweepSpec, points: list[dict], wall: float, config: str) -> dict:

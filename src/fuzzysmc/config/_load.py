@@ -19,6 +19,7 @@ Numbers may be written as arithmetic strings (``"pi/3"``). Every error is a
 from __future__ import annotations
 
 import dataclasses
+import os
 import tomllib
 import unicodedata
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .._expr import excerpt
+from .._json import read_bounded
 from .._options import REQUIRED, Key, key_names, keys_of
 from .._validate import as_matrix, as_vector
 from ..analysis._claims import Claim
@@ -39,7 +41,7 @@ from ..control._options import ControllerOptions
 from ..design._result import DesignOptions
 from ..errors import ConfigError, DimensionError, InputError, ModelError
 from ..fuzzy._membership import KINDS, Complement, MembershipFunction, make_membership
-from ..fuzzy._model import TSModel
+from ..fuzzy._model import MAX_RULES, TSModel
 from ..modeling._linearize import JACOBIAN_METHODS, linearize, sdc_model
 from ..modeling._sector import EXACT_MERGE_TOL, SectorModel, sector_model
 from ..plants import Plant
@@ -194,13 +196,14 @@ class Config:
 def load_config(path: str | Path) -> Config:
     """Read and validate a TOML config; every problem raises :class:`ConfigError` naming ``path``."""
     path = str(path)
+    if not os.path.exists(path):
+        raise ConfigError("cannot read config: no such file", file=path)
     try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError("cannot read config: no such file", file=path) from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read config ({exc.strerror})", file=path) from None
+        data = read_bounded(path, what="config")  # at most 8 MB: /dev/zero is refused
+    except InputError as exc:
+        raise ConfigError(exc.detail, file=path) from None
+    try:
+        raw = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"not valid TOML ({excerpt(str(exc), 120)})", file=path) from None
     except UnicodeDecodeError as exc:
@@ -379,6 +382,9 @@ def build_model(table: dict, plant: Plant | None, *, values: dict | None = None)
     rules = table.get("rules")
     if not isinstance(rules, list) or not rules:
         raise ConfigError("expected at least one [[model.rules]] table", key="model.rules")
+    if len(rules) > MAX_RULES:
+        raise ConfigError(f"{len(rules)} rules; the limit is {MAX_RULES} (a design has "
+                          "r(r+1)/2 rule-pair conditions)", key="model.rules")
     if plant is not None:
         n, m = plant.n, plant.m
         state_names = plant.state_names
@@ -460,7 +466,12 @@ def _names(table: dict, key: str, size: int, default: tuple) -> tuple:
     if not isinstance(value, list) or len(value) != size or not all(
             isinstance(v, str) and v for v in value):
         raise ConfigError(f"expected {size} names", key=f"model.{key}")
-    return tuple(unicodedata.normalize("NFKC", v) for v in value)
+    names = tuple(unicodedata.normalize("NFKC", v) for v in value)
+    for k, name in enumerate(names):
+        if name in names[:k]:
+            raise ConfigError(f"{excerpt(name, 40)!r} is named twice; expected distinct names",
+                              key=f"model.{key}[{k}]")
+    return names
 
 
 def _labels(table: dict, plant, n: int, m: int) -> dict:

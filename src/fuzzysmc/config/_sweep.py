@@ -2,38 +2,69 @@
 
 from __future__ import annotations
 
+import math
+from fractions import Fraction
 from typing import Any
 
-import numpy as np
-
-from .._validate import as_vector, eval_number
+from .._validate import CONSTANTS, FUNCTIONS, as_vector, eval_number
 from ..campaign import SWEEP_KEYS, SweepSpec
 from ..errors import ConfigError
+from ..plants import EQUATION_FUNCTIONS
 from ._parse import lifted, read_table
 
-__all__ = ["sweep_spec", "parameter_values", "MAX_POINTS"]
+__all__ = ["sweep_spec", "parameter_values", "MAX_POINTS", "RESERVED_NAMES"]
 
 #: the largest grid a sweep accepts
 MAX_POINTS = 100_000
+#: names a sweep parameter may not take: the constants and functions of the expressions it
+#: is substituted into (a parameter ``pi`` would silently replace the constant)
+RESERVED_NAMES = frozenset({*CONSTANTS, *FUNCTIONS, *EQUATION_FUNCTIONS})
 
 
 def parameter_values(value: Any, key: str) -> tuple[float, ...]:
-    """A parameter's values: a list, or ``"lo:step:hi"`` with both ends included."""
+    """A parameter's values: a list, or ``"lo:step:hi"`` with both ends included.
+
+    The values of ``lo:step:hi`` are ``lo + k * step`` computed exactly and rounded once to
+    the nearest float (never to a number of decimals: a step of 1e-13 keeps every value
+    distinct; 0:0.1:1 gives 0.3, not 0.30000000000000004), the last one set to ``hi`` when it
+    is within 1e-9 of a step of it; the count is checked before anything is allocated.
+    """
     if isinstance(value, str) and value.count(":") == 2:
         with lifted():
             lo, step, hi = (eval_number(v, key=key) for v in value.split(":"))
         if not step > 0 or not hi >= lo:
             raise ConfigError(f"expected lo:step:hi with step > 0 and hi >= lo, got {value!r}",
                               key=key)
-        count = int(np.floor((hi - lo) / step + 1e-9)) + 1
-        if count > MAX_POINTS:
-            raise ConfigError(f"{count} values; the limit is {MAX_POINTS}", key=key)
-        return tuple(float(v) for v in np.round(lo + step * np.arange(count), 12))
+        span = (hi - lo) / step  # may overflow to inf: refused below, never converted
+        if not math.isfinite(span) or span + 1 > MAX_POINTS:
+            raise ConfigError(f"{value!r} has more than {MAX_POINTS} values (the limit of a "
+                              "sweep)", key=key)
+        count = math.floor(span + 1e-9) + 1
+        # lo + k step computed exactly (a decimal literal as the decimal number it writes)
+        # and rounded once
+        first, delta = (_exact(text, number) for text, number in
+                        zip(value.split(":")[:2], (lo, step), strict=True))
+        values = [float(first + k * delta) for k in range(count)]
+        if abs(values[-1] - hi) <= 1e-9 * step:
+            values[-1] = hi
+        if len(set(values)) != count:
+            raise ConfigError(f"the step of {value!r} is below the resolution of the numbers "
+                              "(values repeat)", key=key)
+        return tuple(values)
     with lifted():
         vals = as_vector(value, key=key)
     if vals.size == 0:
         raise ConfigError("expected at least one value", key=key)
     return tuple(float(v) for v in vals)
+
+
+def _exact(text: str, number: float) -> Fraction:
+    """The exact value a bound of ``lo:step:hi`` writes: a decimal literal ("0.1", "1e-13")
+    as that decimal, an expression ("pi/3") as the float it evaluates to."""
+    try:
+        return Fraction(text.strip())
+    except (ValueError, ZeroDivisionError):
+        return Fraction(number)
 
 
 def sweep_spec(table: Any) -> tuple[SweepSpec | None, dict]:
@@ -48,13 +79,19 @@ def sweep_spec(table: Any) -> tuple[SweepSpec | None, dict]:
     for name, values in params.items():
         if not str(name).isidentifier():
             raise ConfigError("expected a name", key=f"sweep.parameters.{name}")
+        if name in RESERVED_NAMES:
+            raise ConfigError(f"{name!r} is a constant or function of the expressions; name "
+                              "the parameter otherwise", key=f"sweep.parameters.{name}")
         parameters.append((str(name), parameter_values(values, f"sweep.parameters.{name}")))
-    total = int(np.prod([len(vals) for _, vals in parameters]))
+    total = math.prod(len(vals) for _, vals in parameters)  # exact: Python integers
     if total > MAX_POINTS:
         raise ConfigError(f"the grid has {total} points; the limit is {MAX_POINTS}",
                           key="sweep.parameters")
     if not v["relaxations"]:
         raise ConfigError("expected at least one relaxation", key="sweep.relaxations")
+    twice = sorted({r for r in v["relaxations"] if list(v["relaxations"]).count(r) > 1})
+    if twice:
+        raise ConfigError(f"{twice[0]!r} is listed more than once", key="sweep.relaxations")
     nominal = {name: vals[0] for name, vals in parameters}
     for name, value in (v["nominal"] or {}).items():
         if name not in nominal:

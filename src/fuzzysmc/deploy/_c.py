@@ -65,15 +65,38 @@ class ControllerC:
     verdict: str = "none"
 
 
+#: identifiers the C standard (7.1.3, 7.31) and POSIX (2.2.2) reserve, as patterns of the
+#: prefix (``p``) and of its upper-case form (``P``, used for the macros and the header guard)
+_RESERVED_C = (
+    ("p", r"_.*", "names that begin with an underscore are reserved at file scope (C 7.1.3)"),
+    ("p", r".*__.*", "names with a double underscore are reserved (C 7.1.3; anywhere in C++)"),
+    ("P", r"E[0-9A-Z].*", "macros E<digit> and E<LETTER> are reserved for errno.h (C 7.31.3)"),
+    ("p", r"(is|to)[a-z].*", "is<letter> and to<letter> are reserved for ctype.h (C 7.31.2)"),
+    ("p", r"(str|mem|wcs)[a-z].*", "str, mem and wcs followed by a letter are reserved for "
+     "string.h and wchar.h (C 7.31.13)"),
+    ("P", r"(SIG|SIG_)[A-Z].*|LC_[A-Z].*|FP_[A-Z].*|MATH_.*|PRI[a-zX].*|SCN[a-zX].*",
+     "SIG*, LC_*, FP_*, PRI*, SCN* macros are reserved for signal.h, locale.h, math.h and "
+     "inttypes.h (C 7.31)"),
+    ("P", r"U?INT[0-9A-Z_]*(_MAX|_MIN|_C)", "INT*_MAX, INT*_MIN and INT*_C are reserved for "
+     "stdint.h (C 7.31.10)"),
+    ("p", r".*_t", "names ending in _t are reserved for types (POSIX 2.2.2)"),
+)
+
+
 def check_identifier(name: str, *, what: str = "prefix") -> str:
-    """``name`` if it is a C identifier (also a safe file name) that the generated code does not
-    use itself (``fz``, ``fz_*``, ``fmu``, ``fmu_*``), else an InputError."""
+    """``name`` if it is a C identifier (also a safe file name) that neither the generated code
+    (``fz``, ``fz_*``, ``fmu``, ``fmu_*``) nor the C standard or POSIX reserves, in its own
+    form (the functions, types and file names) and upper-cased (the macros and the header guard
+    ``<NAME>_H``); else an InputError saying which rule it breaks."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", str(name)):
         raise InputError(f"expected a C identifier (letters, digits, _; not starting with a "
-                         f"digit; at most 41 characters), got {name!r}", name=what)
+                         f"digit; at most 41 characters), got {str(name)[:60]!r}", name=what)
     if name.lower() in ("fz", "fmu") or name.lower().startswith(("fz_", "fmu_")):
         raise InputError(f"names fz, fz_*, fmu and fmu_* are the generated code's own, got "
                          f"{name!r}", name=what)
+    for form, pattern, why in _RESERVED_C:
+        if re.fullmatch(pattern, name if form == "p" else name.upper()):
+            raise InputError(f"{name!r} is reserved: {why}; choose another name", name=what)
     return name
 
 

@@ -1,7 +1,7 @@
 """Design layer: LMI surface designs (Theorem 1 as printed, corrected) and their certificates."""
 
 from ._baselines import PDCDesign, design_pdc, identical_b_model, lqr_gain
-from ._certificate import certify_corrected, certify_paper, recertify
+from ._certificate import certify_corrected, certify_paper, for_model, recertify
 from ._feasibility import FeasibilityProblem, FeasibilityResult
 from ._lmi import cross_check, design_corrected, design_paper, design_surface
 from ._rank import RankProof, prove_full_rank
@@ -26,6 +26,7 @@ __all__ = [
     "certify_corrected",
     "certify_paper",
     "recertify",
+    "for_model",
     "prove_full_rank",
     "RankProof",
     "RELAXATIONS",

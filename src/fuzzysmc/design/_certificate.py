@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..errors import InputError
 from ._affine import bmat
 from ._rank import RankProof, prove_full_rank
 from ._relaxations import get_relaxation
@@ -311,9 +312,11 @@ def recertify(res: DesignResult) -> DesignResult:
     A design that claims ``certified`` but fails the recheck comes back ``uncertified`` with
     the reason; the verdict is never upgraded beyond what the recheck proves.
     """
+    from ._result import DesignOptions
+
     scaling = Scaling.from_dict(res.scaling) if res.scaling else Scaling.identity(res.A.shape[1])
-    opts_tol = float(res.extra.get("cert_tol", 1e-7))
-    grid = int(res.extra.get("grid_resolution", 20))
+    opts_tol = float(res.extra.get("cert_tol", DesignOptions.cert_tol))
+    grid = int(res.extra.get("grid_resolution", DesignOptions.grid_resolution))
     if res.method == "paper":
         cert = certify_paper(res.A, res.B, res.X, sliding_F=res.F,
                              sliding_slacks=res.slacks,
@@ -336,3 +339,44 @@ def recertify(res: DesignResult) -> DesignResult:
             why = "no certificate" if cert is None else cert.reasons[0]
             message = f"uncertified: the saved design fails the recheck ({why})"
     return replace(res, certificate=cert, verdict=verdict, message=message)
+
+
+def for_model(res: DesignResult, A: np.ndarray, B: np.ndarray, *,
+              source: str = "design") -> DesignResult:
+    """A saved design made certain for the model at hand: the shapes first, then the rule
+    matrices compared, then the certificate recomputed on *this* model's A_i, B_i.
+
+    A design is a proof about the matrices it was solved for; a design for another model
+    (other r, n or m, or A_i, B_i that differ beyond rounding: 1e-12 of the largest entry) is
+    refused, never assumed to carry over.
+
+    Parameters
+    ----------
+    res : DesignResult
+    A : ndarray (r, n, n)
+    B : ndarray (r, n, m)
+    source : str
+        The file the design came from, for the message.
+
+    Raises
+    ------
+    InputError
+        "not this model's design", naming the file and what differs.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    r, n, m = B.shape
+    if res.A.shape != A.shape or res.B.shape != B.shape:
+        rd, nd, md = res.B.shape if res.B.ndim == 3 else (res.A.shape[0], res.A.shape[-1], "?")
+        raise InputError(f"not this model's design: it was made for r = {rd} rules, n = {nd} "
+                         f"states, m = {md} inputs; the config's model has r = {r}, n = {n}, "
+                         f"m = {m}", file=source, name="model")
+    scale = max(1.0, float(np.max(np.abs(A))), float(np.max(np.abs(B))))
+    for name, stored, here in (("A", res.A, A), ("B", res.B, B)):
+        diff = np.abs(stored - here)
+        if not np.max(diff) <= 1e-12 * scale:
+            i, j, k = np.unravel_index(int(np.argmax(diff)), diff.shape)
+            raise InputError(f"not this model's design: its {name}_{i + 1}[{j + 1},{k + 1}] = "
+                             f"{stored[i, j, k]:.12g}, the config's model has {here[i, j, k]:.12g} "
+                             "(design it for this model)", file=source, name="model")
+    return recertify(replace(res, A=A.copy(), B=B.copy()))

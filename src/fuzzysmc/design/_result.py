@@ -9,15 +9,14 @@ contradict a proof (and then void it) but never make one.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .._io import write_json_atomic
+from .._json import read_json
 from .._options import check_fields, documented, option
 from ..errors import InputError
 from ._rank import RankProof
@@ -404,9 +403,11 @@ class DesignResult:
         except InputError:
             raise
         except KeyError as exc:
-            raise InputError(f"saved design lacks {exc.args[0]!r}", file=source) from None
-        except (TypeError, ValueError) as exc:
+            raise InputError(f"saved design lacks {str(exc.args[0])[:40]!r}",
+                             file=source) from None
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"saved design is malformed ({exc})", file=source) from None
+        _check_words(res, source)
         _check_shapes(res, source)
         _check_surface(res, source)
         if not (math.isfinite(res.alpha) and res.alpha >= 0.0):
@@ -425,19 +426,10 @@ class DesignResult:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> DesignResult:
-        """Read a design written by :meth:`save` and recheck its certificate."""
-        try:
-            text = Path(path).read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            why = getattr(exc, "strerror", None) or "not UTF-8 text"
-            raise InputError(f"cannot read design file ({why})", file=str(path)) from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"not valid JSON ({exc.msg}, line {exc.lineno})",
-                             file=str(path)) from None
-        if not isinstance(data, dict):
-            raise InputError("expected a JSON object", file=str(path))
+        """Read a design written by :meth:`save` (at most 8 MB, 64 levels of nesting) and
+        recheck its certificate; :func:`fuzzysmc.design.for_model` then makes it certain for
+        the model it is used with."""
+        data = read_json(path, what="design file")
         return cls.from_dict(data, source=str(path))
 
 
@@ -457,6 +449,32 @@ def _check_surface(res: DesignResult, source: str) -> None:
             raise InputError(f"the surface matrix is not the one the design's "
                              f"{'Q' if res.method == 'paper' else 'X'} gives (the file was "
                              "edited or corrupted)", file=source, name=name)
+
+
+def _check_words(res: DesignResult, source: str) -> None:
+    """The entries that name things or steer the recheck hold what they may (a verdict of
+    the three, an objective, strings, a finite tolerance, a grid resolution of the option's
+    range), so a hand-edited file is an input error, never a traceback or a strange verdict."""
+    for entry, value, allowed in (("verdict", res.verdict, VERDICTS),
+                                  ("objective", res.objective, OBJECTIVES)):
+        if value not in allowed:
+            raise InputError(f"expected one of {', '.join(allowed)}, got {str(value)[:40]!r}",
+                             file=source, name=entry)
+    for entry in ("solver", "status", "message"):
+        if not isinstance(getattr(res, entry), str):
+            raise InputError("expected a JSON string", file=source, name=entry)
+    tol = res.extra.get("cert_tol", DesignOptions.cert_tol)
+    if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0 < tol < 1:
+        raise InputError(f"expected a number in (0, 1), got {str(tol)[:40]}", file=source,
+                         name="extra.cert_tol")
+    grid = res.extra.get("grid_resolution", DesignOptions.grid_resolution)
+    if isinstance(grid, bool) or not isinstance(grid, int) or not 1 <= grid <= 1000:
+        raise InputError(f"expected a whole number from 1 to 1000, got {str(grid)[:40]}",
+                         file=source, name="extra.grid_resolution")
+    shape = res.extra.get("shape", [])
+    if not isinstance(shape, list) or len(shape) > 10_000:
+        raise InputError("expected a list of grade-bound constraints", file=source,
+                         name="extra.shape")
 
 
 def _check_shapes(res: DesignResult, source: str) -> None:

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DimensionError, ModelError
+from ..errors import DimensionError, InputError, ModelError
 from ._membership import N_PARAMS, MembershipFunction
 
-__all__ = ["TSModel", "GradeTable", "PremiseMap"]
+__all__ = ["TSModel", "GradeTable", "PremiseMap", "MAX_RULES"]
 
 
 def _g(x: float) -> str:
@@ -82,6 +82,11 @@ class PremiseMap:
         return len(self.code)
 
 
+#: the most rules a model may have: a double-sum design has r(r+1)/2 rule-pair LMIs (32896
+#: at 256), far beyond what an SDP solver finishes in minutes
+MAX_RULES = 256
+
+
 @dataclass(frozen=True, eq=False)
 class TSModel:
     """A Takagi-Sugeno fuzzy model with rule-dependent input matrices.
@@ -126,6 +131,9 @@ class TSModel:
         if A.ndim != 3 or A.shape[1] != A.shape[2]:
             raise DimensionError(f"A: expected shape (r, n, n), got {A.shape}")
         r, n, _ = A.shape
+        if r > MAX_RULES:
+            raise InputError(f"{r} rules; the limit is {MAX_RULES} (a design has r(r+1)/2 "
+                             "rule-pair conditions)", name="A")
         if B.ndim == 2 and r == 1:
             B = B[None]
         if B.ndim != 3 or B.shape[:2] != (r, n):

@@ -32,7 +32,7 @@ from .._options import REQUIRED, Key
 from ..errors import InputError
 from ._base import Plant
 
-__all__ = ["EquationPlant", "EQUATION_KEYS"]
+__all__ = ["EquationPlant", "EQUATION_KEYS", "EQUATION_FUNCTIONS"]
 
 #: symbolic products per set of equations (parameter values are arguments, not constants)
 _SYMBOLIC: dict[str, dict] = {}
@@ -48,6 +48,8 @@ def _symbolic_key(spec: dict) -> str:
 
 _FUNCS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "asin", "acos",
           "atan", "abs")
+#: the functions of the equations' grammar (names no state, input or parameter may take)
+EQUATION_FUNCTIONS = _FUNCS
 
 
 def _to_sympy(text: str, names: dict, key: str):

@@ -4,7 +4,7 @@ from ._cbuild import NoCompilerError, require_compiler
 from ._disturbance import PRESETS, Disturbance, preset_disturbance, preset_sinusoids
 from ._engine import ControllerSpec, feedback_controller, prepare, run, simulate, smc_controller
 from ._options import SimulationOptions
-from ._result import SimulationResult
+from ._result import TRAJECTORY_FILES, SimulationResult
 
 __all__ = [
     "Disturbance",
@@ -20,5 +20,6 @@ __all__ = [
     "SimulationOptions",
     "SimulationResult",
     "require_compiler",
+    "TRAJECTORY_FILES",
     "NoCompilerError",
 ]

@@ -112,7 +112,7 @@ def _run_compiler(compiler: str, source: str, folder: Path, what: str) -> Path:
                                "to a working compiler (gcc or clang)") from None
         if proc.returncode != 0:
             err = proc.stderr.strip().splitlines()
-            raise _CompileFailed(err[0] if err else f"exit code {proc.returncode}")
+            raise _CompileFailedError(err[0] if err else f"exit code {proc.returncode}")
         done, tmp_so = Path(tmp_so), None
         return done
     except OSError as exc:
@@ -124,7 +124,7 @@ def _run_compiler(compiler: str, source: str, folder: Path, what: str) -> Path:
                 os.unlink(tmp)
 
 
-class _CompileFailed(Exception):
+class _CompileFailedError(Exception):
     pass
 
 
@@ -140,10 +140,10 @@ def _compile(compiler: str, source: str, target: Path, what: str) -> str:
     """
     try:
         tmp_so = _run_compiler(compiler, source, target.parent, what)
-    except _CompileFailed as exc:
+    except _CompileFailedError as exc:
         try:
             _run_compiler(compiler, _TRIVIAL, target.parent, "test program").unlink()
-        except _CompileFailed as trivial:
+        except _CompileFailedError as trivial:
             raise MachineError(f"the C compiler {compiler} fails even on a one-line program "
                                f"({trivial}); set CC to a working compiler (gcc or clang)"
                                ) from None

@@ -112,10 +112,13 @@ def smc_controller(model: TSModel, design: DesignResult, options: ControllerOpti
     if design.G.shape != (model.n, model.n):
         raise DimensionError(
             f"surface matrices are {design.G.shape}, the model has n = {model.n}", name="design")
-    if design.A.shape != model.A.shape or not np.allclose(design.A, model.A, atol=1e-9) \
-            or not np.allclose(design.B, model.B, atol=1e-9):
-        raise InputError("the design was made for another model (A_i, B_i differ)",
-                          name="design")
+    scale = max(1.0, float(np.max(np.abs(model.A))), float(np.max(np.abs(model.B))))
+    if design.A.shape != model.A.shape or design.B.shape != model.B.shape \
+            or not np.max(np.abs(design.A - model.A)) <= 1e-12 * scale \
+            or not np.max(np.abs(design.B - model.B)) <= 1e-12 * scale:
+        raise InputError("not this model's design: it was made for other A_i, B_i (shapes "
+                         f"{design.A.shape}, {design.B.shape}; the model's {model.A.shape}, "
+                         f"{model.B.shape}): design it for this model", name="design")
     _check_shape_region(model, design)
     return ControllerSpec("smc", model, design.G, design.W, np.zeros((model.r, model.m, model.n)),
                           options, label or f"adaptive SMC ({design.method} surface)",
@@ -241,6 +244,10 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
         raise InputError("expected finite numbers", name="x0")
     dt = float(sim.step)
     hold = 0  # continuous law: evaluated at every integration stage
+    if opt.sample_period > sim.horizon:
+        raise InputError(f"sample period {opt.sample_period:g} s is longer than the horizon "
+                         f"{sim.horizon:g} s: the controller would never update",
+                         name="sample_period", owner="ControllerOptions")
     if opt.sample_period > 0:
         hold = steps_per_period(opt.sample_period, dt)
         if hold is None:

@@ -3,9 +3,10 @@
 Definitions (all on the integration grid, left Riemann sums):
 
 * ``reaching_time``: first time after which max_i |S_i(t)| <= ``reaching_band`` for the rest
-  of the run (0 if never outside; None if outside at the end, or for non-SMC controllers);
+  of the run (0 if never outside; None if outside at the end, for non-SMC controllers, and
+  for a run that did not complete: a diverged run reached nothing, even at its first step);
 * ``settling_time``: first time after which ||x(t)|| <= ``settling_fraction`` ||x(0)|| (2 %);
-  None if not settled by the end;
+  None if not settled by the end, or if the run did not complete;
 * ``iae`` = int sum_i |x_i| dt, ``ise`` = int sum_i x_i^2 dt;
 * ``control_energy`` = int sum_i u_i^2 dt; ``max_abs_u`` = max_t,i |u_i|;
 * ``chattering_index`` = total variation of u (sum over steps of sum_i |u_i(t_k+1) - u_i(t_k)|)
@@ -50,9 +51,11 @@ def metrics_from_kernel(acc: np.ndarray, *, x_final: np.ndarray, rho_final: np.n
     """Metric dictionary from the kernel accumulators ``acc`` (8,)."""
 
     def last_out_to_time(last: float):
+        if not completed:  # a run that stopped (diverged) reached and settled nowhere
+            return None
         if last < 0:
             return 0.0
-        if not completed or last >= t_end - 0.5 * dt:
+        if last >= t_end - 0.5 * dt:
             return None
         return float(last + dt)
 

@@ -46,6 +46,10 @@ class SimulationOptions:
         check_fields(self)
         if self.step > self.horizon:
             raise InputError("step must not exceed the horizon", name="step", owner="SimulationOptions")
+        if self.x0 is not None and max(abs(float(v)) for v in self.x0) > self.divergence_bound:
+            raise InputError(f"expected |x0_i| <= divergence_bound = {self.divergence_bound:g} (a "
+                             "run starting beyond it has diverged before its first step)",
+                             name="x0", owner="SimulationOptions")
 
     @property
     def n_steps(self) -> int:

@@ -10,7 +10,10 @@ import numpy as np
 
 from .._io import write_bytes_atomic, write_text_atomic
 
-__all__ = ["SimulationResult"]
+__all__ = ["SimulationResult", "TRAJECTORY_FILES"]
+
+#: the files ``simulate`` writes into its folder (the CSV with ``--csv`` only)
+TRAJECTORY_FILES = ("trajectory.npz", "trajectory.csv")
 
 
 @dataclass(frozen=True, eq=False)
