@@ -70,6 +70,8 @@ def check_manifest(manifest, header: dict, path: Path) -> dict:
             raise bad(name, f"{str(manifest[name])[:60]} is not this campaign's "
                       f"{str(header[name])[:60]} (another config, seed or edited file): choose "
                       "another --out")
+    if "chunks" not in manifest:
+        raise bad("chunks", "missing: expected the finished chunks")
     for entry in ("chunks", "pending"):
         table = manifest.get(entry, {})
         if not isinstance(table, dict):

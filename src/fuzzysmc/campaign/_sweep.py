@@ -196,11 +196,14 @@ def _execute(spec, model_at, chunks, total, *, client, processes, progress, t0):
     else:
         # spawned, not forked: forking a process with threads (BLAS, Dask) can deadlock
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=processes or os.cpu_count(), mp_context=ctx,
-                                 initializer=_ignore_interrupts) as pool:
+        pool = ProcessPoolExecutor(max_workers=processes or os.cpu_count(), mp_context=ctx,
+                                   initializer=_ignore_interrupts)
+        try:
             futures = {pool.submit(run_chunk, spec, model_at, c): k for k, c in enumerate(chunks)}
             for fut in as_completed(futures):
                 report(futures[fut], fut.result())
+        finally:  # on an error or Ctrl-C, drop the chunks not started instead of waiting
+            pool.shutdown(wait=True, cancel_futures=True)
     return [p for chunk in results for p in chunk]
 
 
