@@ -37,11 +37,27 @@ def save(fig, path: Path, formats=("png",)) -> list[str]:
         target = path.with_suffix("." + fmt)
         meta = {"Date": None} if fmt == "svg" else {"Software": None} if fmt == "png" else {}
         buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, metadata=meta, bbox_inches="tight")
+        try:
+            fig.savefig(buf, format=fmt, metadata=meta, bbox_inches="tight")
+        except (ValueError, OverflowError):  # values near 1e308: matplotlib cannot lay out
+            buf = _undrawable(fmt, meta)      # the ticks; the figure says so instead
         write_bytes_atomic(target, buf.getvalue())
         names.append(target.name)
     plt.close(fig)
     return names
+
+
+def _undrawable(fmt: str, meta: dict) -> io.BytesIO:
+    """A figure that says why the real one could not be drawn (values too large to place
+    ticks; the numbers are in the report and the data files)."""
+    with plt.rc_context(STYLE):
+        fig = plt.figure(figsize=(6, 1.2))
+        fig.text(0.5, 0.5, "not drawn: the values are too large to plot (beyond about 1e300); "
+                 "see the data files", ha="center", va="center")
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, metadata=meta)
+        plt.close(fig)
+    return buf
 
 
 def _label(res, i: int) -> str:

@@ -140,7 +140,7 @@ class CampaignStore:
                               "manifest.json written by it, or one changed since)",
                               argument="resume")
         if exists and resume:
-            manifest = self.read_manifest()
+            manifest = check_manifest(self.read_manifest(), header, self.manifest_path)
             for field in ("key", "seed"):
                 if manifest.get(field) != header[field]:
                     what = "config" if field == "key" else "seed"
@@ -148,7 +148,6 @@ class CampaignStore:
                         f"{self.root} holds a campaign of another {what} ({field} "
                         f"{str(manifest.get(field))[:40]}, this one {header[field]}): choose "
                         "another --out", argument="resume")
-            manifest = check_manifest(manifest, header, self.manifest_path)
             self.check_plan(plan)
             return manifest
         self.folder.makedirs("chunks")

@@ -199,12 +199,37 @@ def _execute(spec, model_at, chunks, total, *, client, processes, progress, t0):
         pool = ProcessPoolExecutor(max_workers=processes or os.cpu_count(), mp_context=ctx,
                                    initializer=_ignore_interrupts)
         try:
-            futures = {pool.submit(run_chunk, spec, model_at, c): k for k, c in enumerate(chunks)}
+            with _interrupts_ignored():  # the workers start (and import) ignoring Ctrl-C
+                futures = {pool.submit(run_chunk, spec, model_at, c): k
+                           for k, c in enumerate(chunks)}
             for fut in as_completed(futures):
                 report(futures[fut], fut.result())
         finally:  # on an error or Ctrl-C, drop the chunks not started instead of waiting
             pool.shutdown(wait=True, cancel_futures=True)
     return [p for chunk in results for p in chunk]
+
+
+class _interrupts_ignored:  # noqa: N801 - a context manager used as a statement
+    """SIGINT ignored while worker processes are spawned: a spawned interpreter inherits the
+    ignored disposition and keeps it through its imports (Python installs its Ctrl-C handler
+    only when SIGINT is not ignored at start-up), so no worker prints a traceback; the parent
+    gets Ctrl-C back at once."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        return False
 
 
 def _ignore_interrupts() -> None:
