@@ -24,6 +24,7 @@ LAYERS = (
     ("modeling",),
     ("design",),
     ("control",),
+    ("guarantee",),
     ("sim",),
     ("analysis",),
     ("campaign",),

@@ -332,6 +332,8 @@ def _cmd_design(args) -> int:
     opts = _design_options(cfg, args)
     res = design_surface(cfg.model, opts)
     out = res.to_dict()
+    roa = _design_roa(cfg, res)
+    out["roa"] = roa.to_dict() if roa is not None else None
     if args.cross_check:
         out["cross_check"] = cross_check(cfg.model, opts, args.cross_check, res)
     if args.save is not None:
@@ -340,7 +342,29 @@ def _cmd_design(args) -> int:
         print(strict_json(out))
     else:
         _print_design(res, out.get("cross_check"))
+        _print_roa(roa)
     return 0 if res.certified else 1
+
+
+def _design_roa(cfg, res):
+    """The certified set of the adaptive SMC on a corrected design (None for the paper's
+    method, whose surface has no such argument)."""
+    from .analysis import smc_set
+
+    return smc_set(cfg, res) if res.method == "corrected" else None
+
+
+def _print_roa(roa) -> None:
+    if roa is None:
+        return
+    if not roa.certified:
+        print(f"  region of attraction: none certified ({roa.reason})")
+        return
+    axes = ", ".join(_g(v) for v in roa.axis_max)
+    print(f"  region of attraction ({roa.holds_for}): {roa.statement}")
+    print(f"    largest |x_i(0)| along each axis: {axes}")
+    for a in roa.assumptions:
+        print(f"    assumes {a}")
 
 
 def _check_save_path(path: str) -> None:

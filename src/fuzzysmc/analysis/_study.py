@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import write_json_atomic, write_text_atomic
-from .._options import documented, option
+from .._options import check_fields, documented, option
 from ..design import design_corrected, design_paper
 from ..errors import FuzzySMCError
 from ..fuzzy._membership import Complement, PSigmoid
@@ -37,7 +37,20 @@ from ._compare import overlay_states
 from ._report import Document
 from ._report import fmt as _fmt
 
-__all__ = ["PaperSpec", "run_report", "build_report", "membership_reading_model"]
+__all__ = ["PaperSpec", "ReportOptions", "run_report", "build_report",
+           "membership_reading_model"]
+
+
+@documented
+@dataclass(frozen=True)
+class ReportOptions:
+    """What ``fuzzysmc report`` adds beyond the default (the ``[report]`` section)."""
+
+    basin: bool = option(False, "Include the basin map of the adaptive SMC ([guarantee] "
+                         "plane and grid) next to its certified region of attraction.")
+
+    def __post_init__(self):
+        check_fields(self)
 
 
 @documented

@@ -33,6 +33,7 @@ from .._json import read_bounded
 from .._options import REQUIRED, Key, key_names, keys_of
 from .._validate import as_matrix, as_vector
 from ..analysis._claims import Claim
+from ..analysis import CONTROLLERS, ReportOptions
 from ..analysis._compare import CompareOptions
 from ..analysis._study import PaperSpec
 from ..campaign import SweepSpec
@@ -42,6 +43,7 @@ from ..design._result import DesignOptions
 from ..errors import ConfigError, DimensionError, InputError, ModelError
 from ..fuzzy._membership import KINDS, Complement, MembershipFunction, make_membership
 from ..fuzzy._model import MAX_RULES, TSModel
+from ..guarantee import GuaranteeOptions
 from ..modeling._linearize import JACOBIAN_METHODS, linearize, sdc_model
 from ..modeling._sector import EXACT_MERGE_TOL, SectorModel, sector_model
 from ..plants import Plant
@@ -56,7 +58,7 @@ from ._sweep import sweep_spec
 __all__ = ["Config", "load_config", "config_from_dict", "build_model"]
 
 SECTIONS = ("plant", "model", "reference", "design", "controller", "simulation", "compare",
-            "campaign", "sweep", "paper", "claims")
+            "campaign", "sweep", "paper", "claims", "guarantee", "report")
 MODEL_SOURCES = ("sdc", "jacobian", "matrices", "sector")
 
 _REGION = Key("region", "table", None, "state = [lo, hi]: where the model is meant to hold "
@@ -167,6 +169,10 @@ class Config:
     model_source : str
     sweep : SweepSpec or None
         The ``[sweep]`` section (the model above is its nominal point).
+    guarantee : GuaranteeOptions
+        The ``[guarantee]`` section: the certified sets' assumptions, the basin map's slice.
+    report : ReportOptions
+        The ``[report]`` section.
     """
 
     path: str
@@ -186,6 +192,32 @@ class Config:
     claims: tuple[Claim, ...] = ()
     model_source: str = "sdc"
     sweep: SweepSpec | None = None
+    guarantee: GuaranteeOptions = field(default_factory=GuaranteeOptions)
+    report: ReportOptions = field(default_factory=ReportOptions)
+
+    @property
+    def holds_for(self) -> str:
+        """What a certified set of this config holds for: "plant" when the T-S model is the
+        plant on its region (a matrices-only model without [plant], or a sector model whose
+        exactness check passed), else "model" (SDC/Jacobian operating-point models)."""
+        if self.plant is None:
+            return "plant"
+        if self.sector is not None and self.sector.check.exact:
+            return "plant"
+        return "model"
+
+    def disturbance_bound(self) -> tuple[float | None, str]:
+        """(D, where it comes from): ``[guarantee] disturbance_bound``, else the sum of the
+        deterministic amplitudes of [simulation.disturbance] (None with noise)."""
+        from ..guarantee import disturbance_bound_of
+
+        if self.guarantee.disturbance_bound is not None:
+            return float(self.guarantee.disturbance_bound), "[guarantee] disturbance_bound"
+        bound = disturbance_bound_of(self.disturbance)
+        if bound is None:
+            return None, ("[simulation.disturbance] has noise, which is unbounded: declare "
+                          "[guarantee] disturbance_bound")
+        return bound, "the amplitudes of [simulation.disturbance]"
 
     @staticmethod
     def rebuild(raw: dict, *, path: str = "<dict>") -> Config:
@@ -251,6 +283,13 @@ def _config_from_dict(raw: dict, path: str) -> Config:
         )
     disturbance = disturbance_from_config(dist_raw, m=model.m, r=model.r)
     compare = compare_options(raw.get("compare"), plant)
+    guarantee = _options(GuaranteeOptions, raw.get("guarantee", {}), "guarantee")
+    for k, name in enumerate(guarantee.plane):
+        _state_index(name, model.n, f"guarantee.plane[{k}]", model.state_names)
+    for k, name in enumerate(guarantee.controllers):
+        if name not in CONTROLLERS:
+            raise ConfigError(f"expected one of {', '.join(CONTROLLERS)}, got {name!r}",
+                              key=f"guarantee.controllers[{k}]")
     campaign = (campaign_spec(raw["campaign"], plant, model, disturbance)
                 if "campaign" in raw else None)
     return Config(
@@ -258,7 +297,8 @@ def _config_from_dict(raw: dict, path: str) -> Config:
         controller=controller, simulation=simulation, disturbance=disturbance, raw=raw,
         sections=tuple(raw), sector=sector, compare=compare, campaign=campaign,
         paper=paper_spec(raw.get("paper")), claims=claims_list(raw.get("claims")), sweep=sweep,
-        model_source=str(raw["model"].get("source", "sdc")),
+        model_source=str(raw["model"].get("source", "sdc")), guarantee=guarantee,
+        report=_options(ReportOptions, raw.get("report", {}), "report"),
     )
 
 

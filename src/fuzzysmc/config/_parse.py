@@ -22,6 +22,8 @@ SECTION_OF = {
     "ControllerOptions": "controller",
     "SimulationOptions": "simulation",
     "CompareOptions": "compare",
+    "GuaranteeOptions": "guarantee",
+    "ReportOptions": "report",
     "PaperSpec": "paper",
     "EquationPlant": "plant",
     "CampaignSpec": "campaign",

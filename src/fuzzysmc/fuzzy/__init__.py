@@ -1,6 +1,6 @@
 """Fuzzy layer: membership functions, rules and blending (paper eqs. (1)-(4))."""
 
-from ._bounds import grade_bounds
+from ._bounds import grade_bounds, grade_rate_bounds
 from ._membership import (
     KINDS,
     Complement,
@@ -35,4 +35,5 @@ __all__ = [
     "TSModel",
     "PremiseMap",
     "grade_bounds",
+    "grade_rate_bounds",
 ]

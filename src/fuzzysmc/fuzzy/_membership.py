@@ -69,6 +69,10 @@ class MembershipKind:
         ``bounds(lo, hi, *params) -> (gmin, gmax)``: proved bounds of the grade on each interval
         [lo_k, hi_k] (arrays), for the membership-shape-dependent relaxations; None: unknown
         (the grade is then only known to lie in [0, 1]).
+    slope : callable or None
+        ``slope(lo, hi, *params) -> float``: a proved bound on |dM/dz| for every z in [lo, hi]
+        (inf for a jump inside it), for the region-of-attraction proofs that bound the grade
+        rates h'; None: unknown (inf).
     """
 
     name: str
@@ -79,6 +83,7 @@ class MembershipKind:
     check: Callable
     doc: str
     bounds: Callable | None = None
+    slope: Callable | None = None
 
 
 def _sig(z: np.ndarray, a: float, c: float) -> np.ndarray:
@@ -274,44 +279,76 @@ def _trapezoid_bounds(lo, hi, a, b, c, d):
     return _padded(gmin, gmax)
 
 
+def _sig_slope(lo, hi, a, c):
+    """|d/dz sigmf| = |a| s (1 - s) <= |a| / 4 everywhere."""
+    return abs(a) / 4.0
+
+
+def _two_sig_slope(lo, hi, a1, c1, a2, c2):
+    """psigmf' = s1' s2 + s1 s2' and dsigmf' = s1' - s2' (clipped: 0 or the same): both
+    <= |a1| / 4 + |a2| / 4 everywhere, since 0 <= s <= 1."""
+    return abs(a1) / 4.0 + abs(a2) / 4.0
+
+
+def _gauss_slope(lo, hi, sigma, c):
+    """|e / sigma^2| exp(-e^2 / (2 sigma^2)) is largest at |e| = sigma: exp(-1/2) / sigma."""
+    return float(np.exp(-0.5)) / abs(sigma)
+
+
+def _ramp_slope(lo, hi, *sides):
+    """Piecewise linear, sides (start, end): the steepest side that meets [lo, hi],
+    1 / (end - start); a zero-width side inside [lo, hi] is a jump (inf), outside it is not
+    seen."""
+    worst = 0.0
+    for start, end in sides:
+        if end > start and start < hi and end > lo:
+            worst = max(worst, 1.0 / (end - start))
+        elif end <= start and lo <= start <= hi:
+            worst = np.inf
+    return worst
+
+
 KINDS: dict[str, MembershipKind] = {
     "sigmf": MembershipKind(
         "sigmf", ("a", "c"), _sig, _sigmf_d,
         "{ double s = fz_sig(z, p[0], p[1]); g = s; dg = p[0] * s * (1.0 - s); }", _ok,
-        "1 / (1 + exp(-a (z - c)))", _monotone_bounds(_sig)),
+        "1 / (1 + exp(-a (z - c)))", _monotone_bounds(_sig), _sig_slope),
     "psigmf": MembershipKind(
         "psigmf", ("a1", "c1", "a2", "c2"), _psigmf, _psigmf_d,
         "{ double s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]); g = s1 * s2;"
         " dg = p[0] * s1 * (1.0 - s1) * s2 + s1 * p[2] * s2 * (1.0 - s2); }", _ok,
-        "sigmf(z; a1, c1) sigmf(z; a2, c2)", _psigmf_bounds),
+        "sigmf(z; a1, c1) sigmf(z; a2, c2)", _psigmf_bounds, _two_sig_slope),
     "dsigmf": MembershipKind(
         "dsigmf", ("a1", "c1", "a2", "c2"), _dsigmf, _dsigmf_d,
         "{ double s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]); double raw = s1 - s2;"
         " double dd = p[0] * s1 * (1.0 - s1) - p[2] * s2 * (1.0 - s2);"
         " if (raw <= 0.0) { g = 0.0; dg = 0.0; } else if (raw >= 1.0) { g = 1.0; dg = 0.0; }"
         " else { g = raw; dg = dd; } }", _ok,
-        "sigmf(z; a1, c1) - sigmf(z; a2, c2), clipped to [0, 1]", _dsigmf_bounds),
+        "sigmf(z; a1, c1) - sigmf(z; a2, c2), clipped to [0, 1]", _dsigmf_bounds,
+        _two_sig_slope),
     "gaussmf": MembershipKind(
         "gaussmf", ("sigma", "c"), _gaussmf, _gaussmf_d,
         "{ double e = z - p[1]; g = exp(-(e * e) / (2.0 * p[0] * p[0]));"
         " dg = -e / (p[0] * p[0]) * g; }", _gauss_check, "exp(-(z - c)^2 / (2 sigma^2))",
-        _unimodal_bounds(_gaussmf, lambda sigma, c: c)),
+        _unimodal_bounds(_gaussmf, lambda sigma, c: c), _gauss_slope),
     "trimf": MembershipKind(
         "trimf", ("a", "b", "c"), lambda z, a, b, c: _trapmf(z, a, b, b, c),
         lambda z, a, b, c: _trapmf_d(z, a, b, b, c),
         _c_trapezoid("p[0], b = p[1], c = p[1], d = p[2]"), _tri_check,
         "triangle with feet a, c and peak b",
-        lambda lo, hi, a, b, c: _trapezoid_bounds(lo, hi, a, b, b, c)),
+        lambda lo, hi, a, b, c: _trapezoid_bounds(lo, hi, a, b, b, c),
+        lambda lo, hi, a, b, c: _ramp_slope(lo, hi, (a, b), (b, c))),
     "trapmf": MembershipKind(
         "trapmf", ("a", "b", "c", "d"), _trapmf, _trapmf_d,
         _c_trapezoid("p[0], b = p[1], c = p[2], d = p[3]"), _trap_check,
-        "trapezoid with feet a, d and shoulders b, c", _trapezoid_bounds),
+        "trapezoid with feet a, d and shoulders b, c", _trapezoid_bounds,
+        lambda lo, hi, a, b, c, d: _ramp_slope(lo, hi, (a, b), (c, d))),
     "linear": MembershipKind(
         "linear", ("lo", "hi"), _linear, _linear_d,
         "{ double t = (z - p[0]) / (p[1] - p[0]); g = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);"
         " dg = (t >= 0.0 && t < 1.0) ? 1.0 / (p[1] - p[0]) : 0.0; }", _linear_check,
         "(z - lo) / (hi - lo) clipped to [0, 1] (the sector-nonlinearity grade)",
-        _monotone_bounds(_linear)),
+        _monotone_bounds(_linear), lambda lo, hi, p0, p1: _ramp_slope(lo, hi, (p0, p1))),
 }
 
 
@@ -380,6 +417,14 @@ class MembershipFunction:
         if kind is None or kind.bounds is None:
             return np.zeros(lo.shape), np.ones(lo.shape)
         return kind.bounds(lo, hi, *self._params())
+
+    def slope(self, lo: float = -np.inf, hi: float = np.inf) -> float:
+        """A proved bound on |dM/dz| for every z in [lo, hi] (:attr:`MembershipKind.slope`;
+        inf when the kind gives none)."""
+        kind = KINDS.get(self.kind)
+        if kind is None or kind.slope is None:
+            return float("inf")
+        return float(kind.slope(float(lo), float(hi), *self._params()))
 
     def describe(self) -> str:
         """One line, e.g. ``psigmf(a1=-2, c1=-0.5236, a2=2, c2=0.5236)``."""
@@ -508,6 +553,9 @@ class Complement(MembershipFunction):
     def bounds(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         gmin, gmax = self.of.bounds(lo, hi)
         return 1.0 - gmax, 1.0 - gmin
+
+    def slope(self, lo: float = -np.inf, hi: float = np.inf) -> float:
+        return self.of.slope(lo, hi)
 
     def describe(self) -> str:
         return f"1 - {self.of.describe()}"

@@ -1,0 +1,68 @@
+"""The certified region of attraction of every controller a config designs
+(docs/theory.md section 7): the adaptive SMC and the fixed-gain SMC on the corrected surface,
+PDC with its design's Lyapunov function, LQR with a vertex-proved one."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..guarantee import RegionOfAttraction, feedback_roa, lqr_lyapunov, no_roa, smc_roa
+
+__all__ = ["smc_set", "certified_sets"]
+
+
+def _bound(cfg) -> tuple[float | None, str]:
+    return cfg.disturbance_bound()
+
+
+def smc_set(cfg, design, controller=None) -> RegionOfAttraction:
+    """The certified set of the adaptive SMC (21)-(22) of ``cfg`` on ``design``'s surface
+    (``controller``: other options than the config's, e.g. the fixed-gain baseline's)."""
+    controller = controller or cfg.controller
+    D, source = _bound(cfg)
+    holds = cfg.holds_for
+    if D is None:
+        return no_roa(source, holds_for=holds)
+    return smc_roa(cfg.model, design, controller, disturbance_bound=D, holds_for=holds,
+                   assumptions=(f"disturbance bound from {source}",))
+
+
+def certified_sets(cfg, designs: dict, specs: dict, opts) -> dict[str, RegionOfAttraction]:
+    """name -> certified set, for every controller of ``specs`` (:func:`build_controllers`).
+
+    Parameters
+    ----------
+    cfg : Config
+    designs, specs : dict
+        As :func:`fuzzysmc.analysis.build_controllers` returns them.
+    opts : CompareOptions
+        The baselines' actuator limit ``umax``.
+    """
+    holds = cfg.holds_for
+    out: dict[str, RegionOfAttraction] = {}
+    corrected = designs["corrected"]
+    for name, spec in specs.items():
+        if name in ("adaptive_smc", "fixed_gain_smc") and hasattr(spec, "options"):
+            out[name] = smc_set(cfg, corrected, spec.options)  # the options it runs with
+        elif name == "identical_b_smc":
+            out[name] = no_roa("its design is certified for the identical-B model (B_i "
+                               "replaced by their average), not for this model",
+                               holds_for=holds)
+        elif name == "pdc" and "pdc" in designs:
+            pdc = designs["pdc"]
+            P = np.linalg.inv(pdc.design.X)
+            out[name] = feedback_roa(
+                cfg.model, pdc.K, (P + P.T) / 2, umax=opts.umax, holds_for=holds,
+                what="PDC design certificate (the Tanaka-Wang LMIs, rechecked)",
+                proved=pdc.design.certified, why_not=f"the PDC design is {pdc.verdict}")
+        elif name == "lqr" and designs.get("lqr_K") is not None:
+            K = designs["lqr_K"]
+            P, why = lqr_lyapunov(cfg.model, K)
+            out[name] = feedback_roa(
+                cfg.model, K, P, umax=opts.umax, holds_for=holds,
+                what=f"LQR loop, common Lyapunov matrix proved at the vertices ({why})",
+                proved=P is not None, why_not=why)
+        else:
+            out[name] = no_roa("no design stands behind this controller", holds_for=holds)
+    return out
+

@@ -1,0 +1,29 @@
+"""Guarantee layer: certified regions of attraction of the closed loops, and the basin maps
+that try to break them (docs/theory.md section 7)."""
+
+from ._options import OTHERS, GuaranteeOptions
+from ._roa import (
+    HOLDS_FOR,
+    RegionOfAttraction,
+    disturbance_bound_of,
+    feedback_roa,
+    level_set_roa,
+    lqr_lyapunov,
+    no_roa,
+    region_level,
+    smc_roa,
+)
+
+__all__ = [
+    "GuaranteeOptions",
+    "OTHERS",
+    "RegionOfAttraction",
+    "HOLDS_FOR",
+    "level_set_roa",
+    "feedback_roa",
+    "smc_roa",
+    "lqr_lyapunov",
+    "no_roa",
+    "region_level",
+    "disturbance_bound_of",
+]
