@@ -156,7 +156,7 @@ def test_own_system_with_a_binding_actuator_limit():
     cfg = _own_config()
     design = design_surface(cfg.model, cfg.design)
     D = cfg.disturbance_bound()[0]
-    assert D == pytest.approx(0.2)
+    assert pytest.approx(0.2) == D
     roa = smc_roa(cfg.model, design, cfg.controller, disturbance_bound=D, holds_for="plant")
     free = smc_roa(cfg.model, design, replace(cfg.controller, umax=math.inf),
                    disturbance_bound=D, holds_for="plant")

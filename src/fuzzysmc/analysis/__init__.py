@@ -1,7 +1,6 @@
 """Studies built on the library: the comparison with baselines, the report of a config, claims
 as data, and the figures and documents they write."""
 
-from ._guarantee import certified_sets, smc_set
 from ._claims import CLAIM_METRICS, COMPARISONS, Claim, evaluate_claims
 from ._compare import (
     COMPARE_FILES,
@@ -10,6 +9,7 @@ from ._compare import (
     build_controllers,
     run_comparison,
 )
+from ._guarantee import certified_sets, smc_set
 from ._report import Document
 from ._study import REPORT_FILES, PaperSpec, ReportOptions, build_report, run_report
 

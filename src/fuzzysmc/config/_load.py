@@ -32,8 +32,8 @@ from .._expr import excerpt
 from .._json import read_bounded
 from .._options import REQUIRED, Key, key_names, keys_of
 from .._validate import as_matrix, as_vector
-from ..analysis._claims import Claim
 from ..analysis import CONTROLLERS, ReportOptions
+from ..analysis._claims import Claim
 from ..analysis._compare import CompareOptions
 from ..analysis._study import PaperSpec
 from ..campaign import SweepSpec

@@ -75,8 +75,9 @@ def grade_rate_bounds(model: TSModel, *, cells: int | None = None):
     sum_i |dh_i/dz_k| <= 2 sum_j |dw_j/dz_k| / W <= 2 sum_j slope(M_jk) / W_min, where
     |dw_j/dz_k| <= slope(M_jk) (the other factors are at most 1; :meth:`MembershipFunction.slope`)
     and W_min is the proved lower bound of W over the cells of the region (as in
-    :func:`grade_bounds`). Two rules with grades M and 1 - M (W = 1) give 2 slope(M) exactly. Used by the region-of-attraction proof of the sliding-mode loop
-    (docs/theory.md section 7) to bound h' = (dh/dz) z'.
+    :func:`grade_bounds`). Two rules with grades M and 1 - M (W = 1) give 2 slope(M) exactly.
+    Used by the region-of-attraction proof of the sliding-mode loop (docs/theory.md section
+    7) to bound h' = (dh/dz) z'; slopes are taken on the region's premise intervals.
 
     Returns
     -------
