@@ -85,6 +85,23 @@ def _build_parser() -> argparse.ArgumentParser:
     w.add_argument("--force", action="store_true",
                    help="write into a non-empty folder that is not a fuzzysmc sweep output")
 
+    b = sub.add_parser("basin", help="empirical basin of attraction on a 2-D slice, with the "
+                       "certified region of attraction drawn over it")
+    b.add_argument("config")
+    b.add_argument("--out", metavar="DIR", required=True)
+    b.add_argument("--plane", metavar="NAME,NAME", help="the two states of the plane "
+                   "(default: [guarantee] plane, or the first premise and the next state)")
+    b.add_argument("--grid", metavar="NxM", help="cells along each axis (default: [guarantee] "
+                   "grid, 41x41)")
+    b.add_argument("--controllers", metavar="NAME,...", help="controllers of [compare] "
+                   "(default: [guarantee] controllers)")
+    b.add_argument("--threads", metavar="N", type=int,
+                   help="threads of the local executor (default: every core)")
+    b.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    b.add_argument("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers")
+    b.add_argument("--json", action="store_true", help="print basin.json without the grids")
+    _allow(b)
+
     x = sub.add_parser("export", help="the designed controller as C99 or an FMI 2.0 FMU, or "
                        "the plant as an FMU")
     x.add_argument("config")
@@ -210,7 +227,8 @@ class _WarningsAsNotes:
 _FLAGS = {"workers": "--workers", "threads": "--threads", "scheduler": "--scheduler",
           "design": "--design", "resume": "--resume", "out": "--out", "processes": "--processes",
           "precision": "--precision", "period": "--period", "prefix": "--name",
-          "allow_uncertified": "--allow-uncertified", "save": "--save"}
+          "allow_uncertified": "--allow-uncertified", "save": "--save", "plane": "--plane",
+          "grid": "--grid", "controllers": "--controllers"}
 
 
 def _input_error_text(exc: InputError, args) -> str:
@@ -711,6 +729,77 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _basin_options(cfg, args):
+    """[guarantee] with the command line's --plane, --grid and --controllers."""
+    from dataclasses import replace
+
+    g = cfg.guarantee
+    changes: dict = {}
+    if args.plane is not None:
+        changes["plane"] = tuple(p.strip() for p in args.plane.split(","))
+    if args.grid is not None:
+        parts = args.grid.lower().split("x")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise InputError(f"expected NxM, e.g. 101x101, got {args.grid!r}", name="grid")
+        changes["grid"] = tuple(int(p) for p in parts)
+    if args.controllers is not None:
+        changes["controllers"] = tuple(c.strip() for c in args.controllers.split(",") if c)
+    try:
+        g = replace(g, **changes)
+    except InputError as exc:
+        raise InputError(exc.detail, name=exc.name) from None
+    for name in g.plane:
+        if name not in cfg.model.state_names:
+            raise InputError(f"{name!r} is not a state (states: "
+                             f"{', '.join(cfg.model.state_names)})", name="plane")
+    return g
+
+
+def _cmd_basin(args) -> int:
+    from dataclasses import replace
+
+    from .analysis import CONTROLLERS, build_controllers, certified_sets
+    from .campaign import run_basin
+    from .config import load_config
+    from .design import DesignResult
+
+    cfg = load_config(args.config)
+    g = _basin_options(cfg, args)
+    for name in g.controllers:
+        if name not in CONTROLLERS:
+            raise InputError(f"expected names from {', '.join(CONTROLLERS)}, got {name!r}",
+                             name="controllers")
+    opts = replace(cfg.compare, controllers=g.controllers)
+    specs, designs, _ = build_controllers(cfg, opts, only_listed=True,
+                                          allow_uncertified=args.allow_uncertified)
+    for name, spec in specs.items():
+        if isinstance(spec, DesignResult) or not hasattr(spec, "options"):
+            from .sim import require_certified
+
+            require_certified(spec, what=f"design of controller {name!r}")
+    sets = certified_sets(cfg, designs, specs, opts)
+    summary = run_basin(cfg, Path(args.out), controllers=specs, sets=sets, guarantee=g,
+                        threads=args.threads, scheduler=args.scheduler, workers=args.workers,
+                        progress=_CampaignBar(sys.stderr, prefix="basin"), force=args.force)
+    brief = {**summary, "controllers": {k: {kk: vv for kk, vv in v.items() if kk != "grids"}
+                                        for k, v in summary["controllers"].items()}}
+    if args.json:
+        print(strict_json(brief))
+        return 0
+    for name, e in brief["controllers"].items():
+        c = e["counts"]
+        ratio = e["conservatism_ratio"]
+        print(f"{name:<16} converged {c['converged']}, not converged {c['not_converged']}, "
+              f"left the region {c['left_region']}, diverged {c['diverged']}, saturated "
+              f"{c['saturated']}; certified area {_g(e['certified_area'])}, empirical "
+              f"{_g(e['empirical_area'])}, ratio {_g(ratio)}; counterexamples "
+              f"{e['counterexamples']}")
+    t = brief["timing"]
+    print(f"{t['run_steps']} steps in {t['wall_seconds']:.1f} s "
+          f"({_g(t['run_steps_per_second'])} steps/s); figure: {Path(args.out) / 'basin.png'}")
+    return 0
+
+
 def _cmd_config_reference(args) -> int:
     from .config import config_reference
 
@@ -729,4 +818,5 @@ _COMMANDS = {
     "config-reference": _cmd_config_reference,
     "sweep": _cmd_sweep,
     "export": _cmd_export,
+    "basin": _cmd_basin,
 }
