@@ -201,3 +201,24 @@ def test_the_set_is_not_a_sample_it_shrinks_with_the_disturbance():
     levels = [smc_roa(cfg.model, design, cfg.controller, disturbance_bound=D,
                       holds_for="plant").level for D in (0.0, 0.2, 0.4)]
     assert levels[0] > levels[1] > levels[2] > 0
+
+
+def test_the_roa_objective_beats_the_margin_design_where_the_actuator_binds():
+    """Maglev's PDC baseline with |u| <= 39.24 (compare.umax): the margin design's set is
+    limited by the actuator; objective = "roa" (docs/theory.md 7.4) certifies a larger one,
+    still a proof, and the sampled runs from it converge on the plant unsaturated."""
+    cfg = load_config(ROOT / "examples" / "maglev.toml")
+    volumes, sets = {}, {}
+    for objective in ("margin", "roa"):
+        c = replace(cfg, design=replace(cfg.design, objective=objective))
+        specs, designs, sets[objective] = _sets(c)
+        roa = sets[objective]["pdc"]
+        assert roa.certified and "actuator" in roa.reason
+        assert designs["pdc"].design.certified
+        volumes[objective] = roa.level ** (cfg.model.n / 2) / math.sqrt(np.linalg.det(roa.P))
+    assert volumes["roa"] > 100 * volumes["margin"]
+    assert sets["roa"]["pdc"].axis_max[0] > 10 * sets["margin"]["pdc"].axis_max[0]
+    assert sets["roa"]["pdc"].level == pytest.approx(1.0, rel=1e-3)
+    assert _try_to_break(replace(cfg, design=replace(cfg.design, objective="roa")), "pdc",
+                         specs["pdc"], sets["roa"]["pdc"], count=10, seed=5, horizon=2.0,
+                         disturbances=[Disturbance()]) == 10 + 2 * cfg.model.n

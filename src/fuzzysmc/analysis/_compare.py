@@ -231,8 +231,10 @@ def build_controllers(cfg, opts: CompareOptions, *, only_listed: bool = False,
         designs["identical_b_model"] = mb
         designs["identical_b"] = design_corrected(mb, cfg.design)
     if "pdc" in listed:
+        roa_umax = cfg.design.roa_umax if np.isfinite(cfg.design.roa_umax) else opts.umax
         designs["pdc"] = design_pdc(model, replace(cfg.design, x_min=1.0, trace_bound=1e4,
-                                                   gain_bound=opts.pdc_gain_bound))
+                                                   gain_bound=opts.pdc_gain_bound,
+                                                   roa_umax=roa_umax))
     A0, B0 = (linearize(cfg.plant, np.zeros(model.n)) if cfg.plant is not None
               else model.blend(model.memberships(np.zeros(model.n))[0]))
     try:

@@ -119,7 +119,7 @@ def _cvx_blocks(blocks, v):
 
 def _solve_problem(blocks, vars_: Variables, *, mode: str, solver: str, options: DesignOptions,
                    n: int, fixed_margin: float = 0.0, gain_scale: float = 1.0,
-                   has_X: bool = True) -> _Solve:
+                   has_X: bool = True, roa_bounds: dict | None = None) -> _Solve:
     """Solve one conic problem over the relaxation's blocks.
 
     Modes
@@ -128,8 +128,12 @@ def _solve_problem(blocks, vars_: Variables, *, mode: str, solver: str, options:
     ``polish``: max nu - gamma / (10 gain_scale) s.t. L_k + fixed_margin I <= 0, nu I <= X,
     nu >= x_min, trace X <= T, ||F_j||_F <= gamma <= gain_bound;
     ``condition``: min kappa s.t. L_k + condition_margin I <= 0, I <= X <= kappa I,
-    ||F_j||_F <= gain_bound.
+    ||F_j||_F <= gain_bound;
+    ``roa``: max log det X s.t. L_k + fixed_margin I <= 0, X_kk <= region bound,
+    [[umax^2, F_jl], [F_jl^T, X]] >= 0, trace X <= T unless the region bounds every state
+    (``roa_bounds``, in the normalised coordinates; docs/theory.md 7.4).
     """
+    roa_bounds = roa_bounds or {}
     import cvxpy as cp
 
     t0 = time.perf_counter()
@@ -162,6 +166,23 @@ def _solve_problem(blocks, vars_: Variables, *, mode: str, solver: str, options:
         cons += [gam <= g] if np.isfinite(g) else []
         prob = cp.Problem(cp.Maximize(nu - gam / (10.0 * max(gain_scale, 1e-12))), cons)
         target = nu
+    elif mode == "roa":
+        cons += [e + fixed_margin * np.eye(e.shape[0]) << 0 for e in exprs]
+        cons += [Xe >> 10 * options.cert_tol * eye_n]  # X > 0 as the recheck needs it
+        for k, bound in roa_bounds.get("region", ()):
+            cons.append(Xe[k, k] <= bound)
+        umax2 = roa_bounds.get("umax2")
+        for off, _, (rows, cols), _ in (vars_.blocks[name] for name in vars_.blocks
+                                        if name.startswith("F") and umax2 is not None):
+            for lch in range(rows):  # F_j is stored row-major
+                row = cp.reshape(v[off + lch * cols:off + (lch + 1) * cols], (1, cols),
+                                 order="C")
+                cons.append(cp.bmat([[np.full((1, 1), umax2), row], [row.T, Xe]]) >> 0)
+        if roa_bounds.get("trace", True):
+            cons.append(cp.trace(Xe) <= T)
+        cons += _gain_cons(v, f_slices, g)
+        prob = cp.Problem(cp.Maximize(cp.log_det(Xe)), cons)
+        target = cp.log_det(Xe)
     elif mode == "condition":
         kappa = cp.Variable()
         cm = float(options.condition_margin)
@@ -245,9 +266,29 @@ class _Path:
                 "certified": self.certified, "note": self.note}
 
 
+#: the ``roa`` objective keeps this many times cert_tol of margin in every LMI
+ROA_MARGIN_FACTOR = 100
+
+
+def _roa_bounds(region, umax: float, scaling: Scaling, n: int) -> dict:
+    """The ``roa`` objective's bounds in the normalised coordinates: X~ = D X D, so
+    X_kk <= b_k^2 is X~_kk <= (d_k b_k)^2, and F = beta F~ D^-1 makes the actuator LMI
+    [[(umax / beta)^2, F~_jl], [F~_jl^T, X~]] >= 0 (a congruence with diag(1, D))."""
+    d = np.asarray(scaling.d, dtype=float)
+    bounds = []
+    for k, lo, hi in region:
+        b = min(-lo, hi)
+        if b > 0:
+            bounds.append((int(k), float((d[k] * b) ** 2)))
+    out: dict = {"region": tuple(bounds),
+                 "umax2": (float((umax / scaling.beta) ** 2) if np.isfinite(umax) else None)}
+    out["trace"] = len({k for k, _ in bounds}) < n
+    return out
+
+
 def solve_relaxation(A: np.ndarray, B: np.ndarray, options: DesignOptions, *, solver: str,
                      relaxation: str, alpha: float, scaling: Scaling, polish: bool,
-                     objective: str = "margin", shape=()):
+                     objective: str = "margin", shape=(), region=()):
     """Solve the corrected conditions under ``relaxation`` in normalised coordinates.
 
     Returns
@@ -270,7 +311,17 @@ def solve_relaxation(A: np.ndarray, B: np.ndarray, options: DesignOptions, *, so
     _add_timings(timings, first.timings)
     v, polished = first.v, False
     feasible = first.v is not None and (mode == "condition" or first.value > options.min_margin)
-    if feasible and polish and mode == "margin":
+    if feasible and objective == "roa":
+        # the conditions are homogeneous in (X, F): a margin fixed at 100 cert_tol (not a
+        # fraction of t*, found with X >= x_min I) leaves X free to fit the region and the
+        # actuator, and still clears the recheck's threshold
+        pol = _solve_problem(blocks, ctx.vars, mode="roa", solver=solver, options=options, n=n,
+                             fixed_margin=ROA_MARGIN_FACTOR * options.cert_tol,
+                             roa_bounds=_roa_bounds(region, options.roa_umax, scaling, n))
+        _add_timings(timings, pol.timings)
+        if pol.v is not None:
+            v, polished = pol.v, True
+    elif feasible and polish and mode == "margin":
         _, F1, _ = ctx.values(first.v)
         g1 = max(float(np.max(np.linalg.norm(F1.reshape(F1.shape[0], -1), axis=1))), 1e-9)
         pol = _solve_problem(blocks, ctx.vars, mode="polish", solver=solver, options=options, n=n,
@@ -297,7 +348,7 @@ def _run_path(model: TSModel, options: DesignOptions, solver: str, relaxation: s
     status, margin, X, F, slacks, timings, polished = solve_relaxation(
         model.A, model.B, options, solver=solver_name, relaxation=relaxation, alpha=alpha,
         scaling=scaling, polish=options.polish if polish is None else polish,
-        objective=options.objective, shape=shape)
+        objective=options.objective, shape=shape, region=model.region)
     cert = None
     if X is not None:
         t0 = time.perf_counter()
@@ -446,6 +497,9 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None) -> De
     if condition:
         extra["kappa"] = chosen.margin
         margin = options.condition_margin if chosen.X is not None else float("nan")
+    if options.objective == "roa" and chosen.polished:
+        extra["best_margin"] = chosen.margin  # the returned point keeps ROA_MARGIN_FACTOR tol
+        margin = ROA_MARGIN_FACTOR * options.cert_tol
     diagnosis = []
     if verdict != "certified":
         diagnosis += structural

@@ -27,7 +27,7 @@ __all__ = ["DesignOptions", "LMIProof", "GridDiagnostics", "Certificate", "Desig
            "METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
 
 METHODS = ("corrected", "paper")
-OBJECTIVES = ("margin", "decay", "condition")
+OBJECTIVES = ("margin", "decay", "condition", "roa")
 VERDICTS = ("certified", "infeasible", "uncertified")
 
 
@@ -75,7 +75,11 @@ class DesignOptions:
         "maximise the decay rate alpha by bisection (the design is made at 0.99 of the largest "
         "feasible alpha, and the result's extra.decay says where the bisection stopped and "
         "why); ``condition``: minimise the condition-number bound kappa (I <= X <= kappa I) "
-        "at margin ``condition_margin``.",
+        "at margin ``condition_margin``; ``roa``: at polish_fraction of the best margin, "
+        "maximise log det X subject to X_kk <= b_k^2 for every bound |x_k| <= b_k of the "
+        "model's region and, with ``roa_umax``, [[umax^2, F_jl], [F_jl^T, X]] >= 0 (so "
+        "|K_j,l x| <= umax on {x^T X^-1 x <= 1} for the state-feedback gains K_j = -F_j X^-1): "
+        "the largest certified region of attraction in this shape (docs/theory.md 7.4).",
         choices=OBJECTIVES)
     relaxation: str = option(
         "tanaka-wang", "Double-sum relaxation of the rule-pair conditions (a name of the "
@@ -117,6 +121,11 @@ class DesignOptions:
     alpha_max: float = option(20.0, "Upper end of the decay-rate bisection.", unit="1/s",
                               low=0.0, low_open=True)
     bisection_steps: int = option(14, "Steps of the decay-rate bisection.", low=1)
+    roa_umax: float = option(
+        float("inf"), "Actuator limit |u_i| <= roa_umax imposed by ``objective = \"roa\"`` on "
+        "the certified set of the state-feedback gains (the PDC baseline; [compare] umax is "
+        "used there when this is inf); inf: none.", low=0.0, low_open=True, inf_ok=True,
+        unit="input unit")
 
     def __post_init__(self):
         for name in ("fallback_relaxations", "fallback_solvers"):
