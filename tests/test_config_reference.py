@@ -74,12 +74,25 @@ def _unknown_key_names(raw) -> list[str]:
                                           ("simulation", SimulationOptions),
                                           ("compare", CompareOptions), ("paper", PaperSpec)])
 def test_parser_accepts_exactly_the_declared_keys(section, cls):
-    raw = dict(MATRICES, **{section: {"no_such_key": 1}})
-    names = _unknown_key_names(raw)
     expected = [k.name for k in keys_of(cls)]
     if section == "simulation":  # the nested [simulation.disturbance] table
         expected.append("disturbance")
-    assert sorted(names) == sorted(expected)
+    raw = dict(MATRICES, **{section: {"no_such_key": 1}})
+    with pytest.raises(ConfigError) as err:
+        config_from_dict(raw)
+    text = str(err.value)
+    if "listed in docs/config.md" in text:  # too many keys to spell out on one line
+        assert f"has {len(expected)} keys" in text
+        # a near miss is answered with the key meant
+        near = dict(MATRICES, **{section: {expected[-1] + "s": 1}})
+        with pytest.raises(ConfigError, match=f"did you mean .*{expected[-1]}"):
+            config_from_dict(near)
+        # and every declared key passes the key check (its value is then checked on its own)
+        from fuzzysmc.config._parse import check_keys
+
+        check_keys({name: 1 for name in expected}, tuple(expected), section)
+        return
+    assert sorted(_unknown_key_names(raw)) == sorted(expected)
 
 
 def test_claims_and_campaign_parsers_use_the_declarations():

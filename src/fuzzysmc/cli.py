@@ -506,7 +506,10 @@ def _cmd_report(args) -> int:
             if not args.quiet:
                 print(line, file=sys.stderr, flush=True)
 
+        from .campaign import report_basin
+
         results, code = run_report(cfg, folder.path, progress=progress,
+                                   basin=report_basin if cfg.report.basin else None,
                                    allow_uncertified=args.allow_uncertified)
     if results["simulation"].get("status") == "refused":
         print(f"fuzzysmc: refused: {results['simulation']['message']}", file=sys.stderr)

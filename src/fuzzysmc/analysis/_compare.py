@@ -306,8 +306,12 @@ def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
             figures[sc["name"]] = plots.save(
                 plots.fig_overlay(results, f"{sc['label']}", overlay_states(model.n)),
                 out / f"compare_{sc['name']}")
+    from ._guarantee import certified_sets
+
+    roa = {name: r.to_dict() for name, r in certified_sets(cfg, designs, specs, opts).items()}
     summary = {
         "config": cfg.path,
+        "roa": roa,
         "scenarios": [{"name": s["name"], "label": s["label"], "changed": s["changed"],
                        "params": s.get("params")} for s in scenarios],
         "skipped_scenarios": skipped,
@@ -350,6 +354,13 @@ def _report(summary: dict) -> Document:
           f"bracket {[round(b, 4) for b in summary['fixed_gain']['bracket']]}"
           + ("" if summary["fixed_gain"]["found"] else " (not found below gain_max)")]
          if summary.get("fixed_gain") else []))
+    if summary.get("roa"):
+        doc.heading("Certified regions of attraction (proofs, docs/theory.md section 7)")
+        doc.table(["controller", "certified", "holds for", "level c of x^T P x <= c",
+                   "largest |x_i(0)| per axis", "limited by / why none"],
+                  [[name, _fmt(r["certified"]), r["holds_for"] or "n/a", _fmt(r["level"]),
+                    ", ".join(_fmt(a, 3) for a in r["axis_max"]) or "n/a", r["reason"]]
+                   for name, r in summary["roa"].items()])
     header = ["controller", "status", "reaching time (s)", "settling time (s)", "IAE",
               "control energy", "peak |u|", "chattering index", "outside region (s)"]
     for sc in summary["skipped_scenarios"]:

@@ -34,6 +34,7 @@ from ..sim import PRESETS, preset_disturbance, simulate, smc_controller
 from . import _plots as plots
 from ._claims import evaluate_claims
 from ._compare import overlay_states
+from ._guarantee import smc_set
 from ._report import Document
 from ._report import fmt as _fmt
 
@@ -221,8 +222,8 @@ def _membership_readings(setup, allow_uncertified: bool) -> list[dict]:
     return rows
 
 
-def run_report(setup, out: Path, *, progress=None,
-               allow_uncertified: bool = False) -> tuple[dict, int]:
+def run_report(setup, out: Path, *, progress=None, allow_uncertified: bool = False,
+               basin=None) -> tuple[dict, int]:
     """Run every stage and write every output into ``out``; returns (results, exit code).
 
     The corrected design is simulated only when certified, or with ``allow_uncertified`` (the
@@ -233,9 +234,14 @@ def run_report(setup, out: Path, *, progress=None,
     ----------
     progress : callable, optional
         Called with one line per stage.
+    basin : callable, optional
+        ``basin(setup, design, roa, out) -> dict``: the basin map of the adaptive SMC
+        (``[report] basin = true``; the CLI passes the campaign layer's), written into ``out``
+        as basin.* and summarised in the results.
     """
     paper = setup.paper
-    step = _Progress(progress, 5 if paper is not None and paper.theorem1 else 4)
+    step = _Progress(progress, (5 if paper is not None and paper.theorem1 else 4)
+                     + (basin is not None))
     timings: dict[str, float] = {}
     stages: dict[str, dict] = {}
     results: dict = {"config": setup.path, "stages": stages,
@@ -271,9 +277,20 @@ def run_report(setup, out: Path, *, progress=None,
         stages["corrected"] = {"status": "failed", "message": str(exc)}
     timings["corrected_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    roa = smc_set(setup, corr) if corr is not None and corr.certified else None
+    results["roa"] = None if roa is None else roa.to_dict()
+    if roa is None:
+        results["roa_reason"] = "no certified corrected design"
+    timings["roa_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     step("simulation of the config's scenario with the corrected surface")
     sim = _simulation_stage(setup, corr, results, stages, allow_uncertified)
     timings["simulation_s"] = time.perf_counter() - t0
+    if basin is not None and roa is not None:
+        t0 = time.perf_counter()
+        step("basin map of the adaptive SMC ([report] basin)")
+        results["basin"] = basin(setup, corr, roa, out)
+        timings["basin_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     step(f"outputs: figures, report and results in {out}")
     results["figures"] = _figures(setup, out, sim, paper_sim, results)
@@ -364,7 +381,8 @@ def _errata(paper: PaperSpec, results: dict) -> list[str]:
 #: every file a report writes into its folder (declared to its OutputFolder)
 REPORT_FILES = ("report.md", "report.html", "results.json", "trajectory.npz",
                 "fig1_states.png", "fig1_states.svg", "fig2_control.png", "fig2_control.svg",
-                "sliding.png", "gains.png", "memberships.png", "paper_surface.png")
+                "sliding.png", "gains.png", "memberships.png", "paper_surface.png",
+                "basin.json", "basin.csv", "basin.png", "basin.svg")
 
 
 def _figures(setup, out: Path, sim, paper_sim, results) -> dict:
@@ -418,6 +436,7 @@ def build_report(res: dict) -> Document:
         doc.heading("Errata of the paper, with this run's numbers")
         doc.bullets(res["errata"])
     _design_section(doc, pm, co)
+    _roa_section(doc, res)
     _validity_section(doc, res, co)
     if res.get("claims"):
         doc.heading("Claims")
@@ -504,6 +523,45 @@ def _design_section(doc, pm, co) -> None:
                  f"{_fmt(diag['sliding_max_real_eig'])}.")
         if cert["reasons"]:
             doc.bullets([f"not certified: {r}" for r in cert["reasons"]])
+
+
+def _roa_section(doc, res) -> None:
+    """The certified region of attraction of the adaptive SMC (docs/theory.md section 7),
+    and the basin map next to it when one was made."""
+    roa = res.get("roa")
+    doc.heading("Certified region of attraction")
+    if roa is None:
+        doc.para(f"None: {res.get('roa_reason', 'no certified design')}.")
+        return
+    if not roa["certified"]:
+        doc.para(f"None certified: {roa['reason']}.")
+        if roa["assumptions"]:
+            doc.bullets([f"assumed: {a}" for a in roa["assumptions"]])
+        return
+    names = res["model"]["states"]
+    units = res["model"]["state_units"] or [""] * len(names)
+    doc.para(f"Proved (not sampled), for the {'plant' if roa['holds_for'] == 'plant' else 'T-S model only'}: "
+             f"{roa['statement']}. {roa['reason'].capitalize()}.")
+    doc.table(["state", "largest certified |x_i(0)| (others 0)"],
+              [[f"{n} ({u})" if u else n, _fmt(v, 4)]
+               for n, u, v in zip(names, units, roa["axis_max"], strict=True)])
+    doc.bullets([f"assumed: {a}" for a in roa["assumptions"]])
+    basin = res.get("basin")
+    if basin:
+        e = basin["controllers"].get("adaptive_smc", {})
+        c = e.get("counts", {})
+        doc.para(f"Basin map on the plane {basin['plane'][0]}, {basin['plane'][1]} "
+                 f"({basin['grid'][0]} x {basin['grid'][1]} runs, other states "
+                 f"{basin['others_mode']}): converged {c.get('converged')}, not converged "
+                 f"{c.get('not_converged')}, left the region {c.get('left_region')}, diverged "
+                 f"{c.get('diverged')}. Certified area on the slice "
+                 f"{_fmt(e.get('certified_area'), 3)}, empirical basin "
+                 f"{_fmt(e.get('empirical_area'), 3)}: ratio "
+                 f"{_fmt(e.get('conservatism_ratio'), 3)} (the conservatism of the proof); "
+                 f"counterexamples (certified cells that diverged or left the region): "
+                 f"{e.get('counterexamples')}.")
+        doc.figure("basin.png", "basin map: outcome per initial state, the certified set "
+                   "(black) and the validity region (dashed)")
 
 
 def _validity_section(doc, res, co) -> None:

@@ -1,6 +1,14 @@
 """Monte-Carlo robustness campaigns: seeded runs, local threads or Dask, Parquet chunks."""
 
-from ._basin import BASIN_FILES, OUTCOMES, basin_map, run_basin, slice_ellipse, write_basin
+from ._basin import (
+    BASIN_FILES,
+    OUTCOMES,
+    basin_map,
+    report_basin,
+    run_basin,
+    slice_ellipse,
+    write_basin,
+)
 from ._runner import CampaignProgress, build_plan, run_campaign
 from ._spec import CampaignSpec, Distribution, sample_run
 from ._store import CAMPAIGN_FILES, CampaignStore
@@ -10,4 +18,4 @@ __all__ = ["run_campaign", "build_plan", "CampaignProgress", "CampaignSpec", "Di
            "sample_run", "CampaignStore",
            "SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS", "CAMPAIGN_FILES",
            "SWEEP_FILES", "BASIN_FILES", "OUTCOMES", "basin_map", "run_basin", "slice_ellipse",
-           "write_basin"]
+           "write_basin", "report_basin"]

@@ -28,11 +28,11 @@ from dataclasses import replace
 import numpy as np
 
 from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_text_atomic
-from ..errors import InputError
 from ._runner import CampaignProgress, check_executor, dask_client
 from ._worker import CampaignPlan, ControllerDef, prepared
 
-__all__ = ["BASIN_FILES", "OUTCOMES", "basin_plane", "basin_map", "run_basin", "slice_ellipse"]
+__all__ = ["BASIN_FILES", "OUTCOMES", "basin_plane", "basin_map", "run_basin", "slice_ellipse",
+           "write_basin", "report_basin"]
 
 #: every file a basin map writes into its folder (declared to its OutputFolder)
 BASIN_FILES = ("basin.json", "basin.csv", "basin.png", "basin.svg")
@@ -331,9 +331,14 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
     return out
 
 
-def check_basin_controllers(names, available) -> None:
-    """Every name of --controllers is a controller of [compare]."""
-    for name in names:
-        if name not in available:
-            raise InputError(f"expected names from {', '.join(available)}, got {name!r}",
-                             name="controllers")
+def report_basin(cfg, design, roa, out) -> dict:
+    """The report's basin map (``[report] basin = true``): the adaptive SMC of ``design`` on the
+    config's slice, written as basin.* into ``out`` (an open output folder); returns the
+    summary without the grids."""
+    from ..sim import smc_controller
+
+    spec = smc_controller(cfg.model, design, cfg.controller, label="adaptive fuzzy SMC")
+    summary = basin_map(cfg, controllers={"adaptive_smc": spec}, sets={"adaptive_smc": roa})
+    write_basin(out, summary)
+    return {**summary, "controllers": {k: {kk: vv for kk, vv in v.items() if kk != "grids"}
+                                       for k, v in summary["controllers"].items()}}

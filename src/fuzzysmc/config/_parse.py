@@ -69,8 +69,26 @@ def check_keys(table: dict, keys: Iterable[Key] | tuple[str, ...], section: str)
     names = tuple(k if isinstance(k, str) else k.name for k in keys)
     for k in table:
         if k not in names:
-            raise ConfigError(f"unknown key; expected one of {', '.join(names)}",
+            raise ConfigError(unknown_key_message(str(k), names, section),
                               key=f"{section}.{k}")
+
+
+#: the longest list of valid keys an "unknown key" message spells out in full
+_LIST_WIDTH = 220
+
+
+def unknown_key_message(name: str, names: tuple[str, ...], section: str) -> str:
+    """"unknown key; expected one of a, b, c", or, when the list is too long for one line,
+    the closest names and where the whole list is (docs/config.md)."""
+    listed = ", ".join(names)
+    if len(listed) <= _LIST_WIDTH:
+        return f"unknown key; expected one of {listed}"
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.5)
+    hint = f"did you mean {', '.join(close)}? " if close else ""
+    return (f"unknown key; {hint}[{section}] has {len(names)} keys, listed in docs/config.md "
+            "(fuzzysmc config-reference)")
 
 
 

@@ -10,6 +10,7 @@ themselves. ``fuzzysmc config-reference`` prints it; a test checks the file is c
 from __future__ import annotations
 
 from .._options import Key, keys_of
+from ..analysis import ReportOptions
 from ..analysis._claims import CLAIM_METRICS, Claim
 from ..analysis._compare import CONTROLLERS, CompareOptions
 from ..analysis._study import PaperSpec
@@ -20,6 +21,7 @@ from ..control._switching import SWITCHING
 from ..design._relaxations import RELAXATIONS
 from ..design._result import DesignOptions
 from ..fuzzy._membership import KINDS
+from ..guarantee import GuaranteeOptions
 from ..plants import EQUATION_KEYS, REGISTRY
 from ..sim._options import SimulationOptions
 from ._disturbance import DISTURBANCE_KEYS, NOISE_KEYS, SINUSOID_KEYS, STEP_KEYS
@@ -75,6 +77,10 @@ SECTION_DOCS: tuple[tuple[str, str, tuple[Key, ...]], ...] = (
     ("[sweep]", "`fuzzysmc sweep`: the verdict of every listed relaxation on a grid of model "
      "parameters (the conservatism benchmark of Fang et al. 2006, `examples/fang2006.toml`).",
      SWEEP_KEYS),
+    ("[guarantee]", "The assumptions of the certified regions of attraction (docs/theory.md "
+     "section 7) and the slice of `fuzzysmc basin`.", keys_of(GuaranteeOptions)),
+    ("[report]", "What `fuzzysmc report` adds beyond its default stages.",
+     keys_of(ReportOptions)),
     ("[paper]", "What of a paper the report shows; without it the report speaks of the "
      "system only.", keys_of(PaperSpec)),
     ("[[claims]]", "Claims checked against the adaptive SMC run and tabulated in the report.",
