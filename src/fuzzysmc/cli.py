@@ -381,6 +381,12 @@ def _print_roa(roa) -> None:
     axes = ", ".join(_g(v) for v in roa.axis_max)
     print(f"  region of attraction ({roa.holds_for}): {roa.statement}")
     print(f"    largest |x_i(0)| along each axis: {axes}")
+    err = roa.description.get("modelling_error")
+    if err:
+        print(f"    the T-S model against the plant ({err['kind']}): max ||f - A(h)x - "
+              f"B(h)u|| / ||(x,u)|| {_g(err['max_relative'])} (mean "
+              f"{_g(err['mean_relative'])}), max relative to ||f|| "
+              f"{_g(err['max_relative_to_f'])}, {err['samples']} points")
     for a in roa.assumptions:
         print(f"    assumes {a}")
 

@@ -4,9 +4,18 @@ PDC with its design's Lyapunov function, LQR with a vertex-proved one."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ..guarantee import RegionOfAttraction, feedback_roa, lqr_lyapunov, no_roa, smc_roa
+from ..guarantee import (
+    RegionOfAttraction,
+    feedback_roa,
+    lqr_lyapunov,
+    modelling_error,
+    no_roa,
+    smc_roa,
+)
 
 __all__ = ["smc_set", "certified_sets"]
 
@@ -23,8 +32,18 @@ def smc_set(cfg, design, controller=None) -> RegionOfAttraction:
     holds = cfg.holds_for
     if D is None:
         return no_roa(source, holds_for=holds)
-    return smc_roa(cfg.model, design, controller, disturbance_bound=D, holds_for=holds,
-                   assumptions=(f"disturbance bound from {source}",))
+    return _with_model_error(cfg, smc_roa(cfg.model, design, controller, disturbance_bound=D,
+                                          holds_for=holds,
+                                          assumptions=(f"disturbance bound from {source}",)))
+
+
+def _with_model_error(cfg, roa: RegionOfAttraction) -> RegionOfAttraction:
+    """A set that holds for the T-S model only carries the modelling error against the plant
+    (a diagnostic on a point set, labelled so)."""
+    if roa.holds_for != "model" or cfg.plant is None:
+        return roa
+    return replace(roa, description={**roa.description,
+                                     "modelling_error": modelling_error(cfg.model, cfg.plant)})
 
 
 def certified_sets(cfg, designs: dict, specs: dict, opts) -> dict[str, RegionOfAttraction]:
@@ -51,17 +70,17 @@ def certified_sets(cfg, designs: dict, specs: dict, opts) -> dict[str, RegionOfA
         elif name == "pdc" and "pdc" in designs:
             pdc = designs["pdc"]
             P = np.linalg.inv(pdc.design.X)
-            out[name] = feedback_roa(
+            out[name] = _with_model_error(cfg, feedback_roa(
                 cfg.model, pdc.K, (P + P.T) / 2, umax=opts.umax, holds_for=holds,
                 what="PDC design certificate (the Tanaka-Wang LMIs, rechecked)",
-                proved=pdc.design.certified, why_not=f"the PDC design is {pdc.verdict}")
+                proved=pdc.design.certified, why_not=f"the PDC design is {pdc.verdict}"))
         elif name == "lqr" and designs.get("lqr_K") is not None:
             K = designs["lqr_K"]
             P, why = lqr_lyapunov(cfg.model, K)
-            out[name] = feedback_roa(
+            out[name] = _with_model_error(cfg, feedback_roa(
                 cfg.model, K, P, umax=opts.umax, holds_for=holds,
                 what=f"LQR loop, common Lyapunov matrix proved at the vertices ({why})",
-                proved=P is not None, why_not=why)
+                proved=P is not None, why_not=why))
         else:
             out[name] = no_roa("no design stands behind this controller", holds_for=holds)
     return out

@@ -546,6 +546,12 @@ def _roa_section(doc, res) -> None:
               [[f"{n} ({u})" if u else n, _fmt(v, 4)]
                for n, u, v in zip(names, units, roa["axis_max"], strict=True)])
     doc.bullets([f"assumed: {a}" for a in roa["assumptions"]])
+    err = roa["description"].get("modelling_error")
+    if err:
+        doc.para(f"The set holds for the T-S model; against the plant ({err['kind']}, "
+                 f"{err['samples']} points): max ||f - A(h)x - B(h)u|| / ||(x,u)|| = "
+                 f"{_fmt(err['max_relative'], 3)} (mean {_fmt(err['mean_relative'], 3)}), at "
+                 f"most {_fmt(100 * err['max_relative_to_f'], 3)} % of ||f||.")
     basin = res.get("basin")
     if basin:
         e = basin["controllers"].get("adaptive_smc", {})

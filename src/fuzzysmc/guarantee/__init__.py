@@ -9,6 +9,7 @@ from ._roa import (
     feedback_roa,
     level_set_roa,
     lqr_lyapunov,
+    modelling_error,
     no_roa,
     region_level,
     smc_roa,
@@ -26,4 +27,5 @@ __all__ = [
     "no_roa",
     "region_level",
     "disturbance_bound_of",
+    "modelling_error",
 ]

@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..fuzzy import grade_rate_bounds
 
 __all__ = ["RegionOfAttraction", "HOLDS_FOR", "level_set_roa", "feedback_roa", "smc_roa",
-           "lqr_lyapunov", "no_roa", "region_level", "disturbance_bound_of"]
+           "lqr_lyapunov", "no_roa", "region_level", "disturbance_bound_of", "modelling_error"]
 
 #: what a certified set can hold for
 HOLDS_FOR = ("plant", "model")
@@ -436,3 +436,40 @@ def _smc_unsupported(model, design, opt) -> str:
     if premise_rate_matrix(model) is None:
         return "the premise rates z' are not a known linear function of x"
     return ""
+
+
+def modelling_error(model, plant, *, samples: int = 1024) -> dict:
+    """Diagnostic (a point set, not a proof): max and mean over samples of
+    ||f(x, u) - A(h) x - B(h) u|| / ||(x, u)|| on the region (a gain, 1/s), and the largest
+    ||f - A(h) x - B(h) u|| / ||f||.
+
+    The points are a Sobol sequence (unscrambled, deterministic) over the region's bounds,
+    +-1 for the states it does not bound, and u in [-1, 1]^m; the disturbance is 0. For an
+    SDC or Jacobian model this is how far the T-S model, which the certified set holds for, is
+    from the plant.
+    """
+    from scipy.stats import qmc
+
+    n, m = model.n, model.m
+    lo, hi = -np.ones(n + m), np.ones(n + m)
+    for k, a, b in model.region:
+        lo[k], hi[k] = a, b
+    pts = qmc.scale(qmc.Sobol(n + m, scramble=False).random(samples), lo, hi)
+    worst, total, worst_f, where = 0.0, 0.0, 0.0, None
+    d = np.zeros(m)
+    for p in pts:
+        x, u = p[:n], p[n:]
+        h, _ = model.memberships(x)
+        A, B = model.blend(h)
+        f = plant.f(0.0, x, u, d)
+        err = float(np.linalg.norm(f - A @ x - B @ u))
+        rel = err / max(float(np.linalg.norm(p)), 1e-300)
+        worst_f = max(worst_f, err / max(float(np.linalg.norm(f)), 1e-300))
+        total += rel
+        if rel > worst:
+            worst, where = rel, p
+    return {"kind": "diagnostic on a Sobol point set of the region (not a proof)",
+            "samples": int(samples), "max_relative": worst, "mean_relative": total / samples,
+            "max_relative_to_f": worst_f,
+            "worst_x": None if where is None else where[:n].tolist(),
+            "worst_u": None if where is None else where[n:].tolist()}
