@@ -84,14 +84,17 @@ def grade_rate_bounds(model: TSModel, *, cells: int | None = None):
     ndarray, shape (p,), or None
         None where :func:`grade_bounds` gives none, or when W can vanish on the region.
     """
-    weights = _cell_weights(model, cells)
-    if weights is None:
-        return None
     box = {k: (lo, hi) for k, lo, hi in model.region}
+    if model.premise_map is not None or not 1 <= model.p <= 3 or any(
+            k not in box for k in model.premises):
+        return None
     slopes = np.array([[model.grades[i][k].slope(*box[model.premises[k]])
                         for k in range(model.p)] for i in range(model.r)])
     if _complementary_pair(model):  # h = (M, 1 - M): sum_i |h_i'| = 2 |M'| exactly
         return 2.0 * slopes[0]
+    weights = _cell_weights(model, cells)
+    if weights is None:
+        return None
     w_min = float(weights[0].sum(axis=1).min())
     if not w_min > 0:
         return None

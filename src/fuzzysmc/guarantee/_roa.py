@@ -438,7 +438,7 @@ def _smc_unsupported(model, design, opt) -> str:
     return ""
 
 
-def modelling_error(model, plant, *, samples: int = 1024) -> dict:
+def modelling_error(model, plant, *, samples: int = 256) -> dict:
     """Diagnostic (a point set, not a proof): max and mean over samples of
     ||f(x, u) - A(h) x - B(h) u|| / ||(x, u)|| on the region (a gain, 1/s), and the largest
     ||f - A(h) x - B(h) u|| / ||f||.
@@ -455,19 +455,17 @@ def modelling_error(model, plant, *, samples: int = 1024) -> dict:
     for k, a, b in model.region:
         lo[k], hi[k] = a, b
     pts = qmc.scale(qmc.Sobol(n + m, scramble=False).random(samples), lo, hi)
-    worst, total, worst_f, where = 0.0, 0.0, 0.0, None
+    X, U = pts[:, :n], pts[:, n:]
+    H, _ = model.memberships(X)                      # (N, r), every point at once
+    model_rhs = (np.einsum("pi,ijk,pk->pj", H, model.A, X)
+                 + np.einsum("pi,ijk,pk->pj", H, model.B, U))
     d = np.zeros(m)
-    for p in pts:
-        x, u = p[:n], p[n:]
-        h, _ = model.memberships(x)
-        A, B = model.blend(h)
-        f = plant.f(0.0, x, u, d)
-        err = float(np.linalg.norm(f - A @ x - B @ u))
-        rel = err / max(float(np.linalg.norm(p)), 1e-300)
-        worst_f = max(worst_f, err / max(float(np.linalg.norm(f)), 1e-300))
-        total += rel
-        if rel > worst:
-            worst, where = rel, p
+    F = np.array([plant.f(0.0, x, u, d) for x, u in zip(X, U, strict=True)])
+    err = np.linalg.norm(F - model_rhs, axis=1)
+    rel = err / np.maximum(np.linalg.norm(pts, axis=1), 1e-300)
+    worst_f = float(np.max(err / np.maximum(np.linalg.norm(F, axis=1), 1e-300)))
+    k = int(np.argmax(rel))
+    worst, total, where = float(rel[k]), float(rel.sum()), pts[k]
     return {"kind": "diagnostic on a Sobol point set of the region (not a proof)",
             "samples": int(samples), "max_relative": worst, "mean_relative": total / samples,
             "max_relative_to_f": worst_f,
