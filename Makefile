@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2   # two workers: the machines have 2 cores
 
 reproduce: $(STAMP)
 	$(BIN)/fuzzysmc reproduce examples/paper.toml --out results

@@ -145,12 +145,25 @@ def _allow(parser) -> None:
                              "this kind (files fuzzysmc did not write are still never replaced)")
 
 
+class _StderrHandler(logging.StreamHandler):
+    """A handler that writes to the ``sys.stderr`` of the moment (the one ``main`` runs with,
+    also when it is called again with another stream, as tests do)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
 def _show_progress() -> None:
     """Compilations (and warnings) of the library appear on stderr as 'fuzzysmc: ...' lines."""
     for name, level in (("fuzzysmc.sim._cbuild", logging.INFO), ("fuzzysmc", logging.WARNING)):
         logger = logging.getLogger(name)
         if not any(getattr(h, "_fuzzysmc", False) for h in logger.handlers):
-            handler = logging.StreamHandler(sys.stderr)
+            handler = _StderrHandler()
             handler.setFormatter(logging.Formatter("fuzzysmc: %(message)s"))
             handler._fuzzysmc = True  # type: ignore[attr-defined]
             logger.addHandler(handler)
@@ -236,7 +249,7 @@ def _input_error_text(exc: InputError, args) -> str:
     file and key, a library argument set by a flag names the flag."""
     if isinstance(exc, ConfigError):
         return str(exc)
-    if exc.owner is None and exc.name in _FLAGS:
+    if exc.owner is None and exc.file is None and exc.name in _FLAGS:
         return f"{_FLAGS[exc.name]}: {exc.detail}"
     config = getattr(args, "config_opt", None) or getattr(args, "config", None)
     if config and exc.owner is not None:

@@ -140,14 +140,16 @@ class CampaignStore:
                               "manifest.json written by it, or one changed since)",
                               argument="resume")
         if exists and resume:
-            manifest = check_manifest(self.read_manifest(), header, self.manifest_path)
-            for field in ("key", "seed"):
-                if manifest.get(field) != header[field]:
+            manifest = self.read_manifest()
+            for field, kind in (("key", str), ("seed", int)):
+                value = manifest.get(field)
+                if isinstance(value, kind) and value != header[field]:
                     what = "config" if field == "key" else "seed"
                     raise OutputError(
                         f"{self.root} holds a campaign of another {what} ({field} "
                         f"{str(manifest.get(field))[:40]}, this one {header[field]}): choose "
                         "another --out", argument="resume")
+            manifest = check_manifest(manifest, header, self.manifest_path)
             self.check_plan(plan)
             return manifest
         self.folder.makedirs("chunks")
