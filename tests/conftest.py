@@ -92,3 +92,19 @@ def random_ts(seed: int, r: int = 2, n: int = 3, m: int = 2, *, stabilisable: bo
     else:
         grades = tuple((Gaussian(1.0, c),) for c in np.linspace(-2, 2, r))
     return TSModel(A, B, (0,), grades)
+
+
+def key_paths(obj, prefix=(), *, first: int | None = None) -> list[tuple]:
+    """Every key path into a parsed document (dict keys and list indices), for mutation
+    tests; ``first``: only the first entries of each list (long matrices)."""
+    out = []
+    if isinstance(obj, dict):
+        items = list(obj.items())
+    elif isinstance(obj, list):
+        items = list(enumerate(obj[:first] if first is not None else obj))
+    else:
+        return out
+    for k, v in items:
+        out.append((*prefix, k))
+        out += key_paths(v, (*prefix, k), first=first)
+    return out

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import PAPER_TOML
+from conftest import PAPER_TOML, key_paths
 from fuzzysmc.cli import main
 from fuzzysmc.config import config_from_dict
 from fuzzysmc.errors import ConfigError
@@ -82,23 +82,9 @@ def test_equations_grammar(tmp_path_factory, capsys, expr):
     assert elapsed < 10.0
 
 
-def _paths(obj, prefix=()):
-    """Every key path into a parsed config (dicts and list items)."""
-    out = []
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out.append((*prefix, k))
-            out += _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            out.append((*prefix, i))
-            out += _paths(v, (*prefix, i))
-    return out
-
-
 BASE = tomllib.loads(PAPER_TOML.read_text())
 BASE.pop("campaign")  # the campaign section is checked where it is used
-PATHS = _paths(BASE)
+PATHS = key_paths(BASE)
 
 values = st.one_of(
     st.none(), st.booleans(), st.integers(-10**30, 10**30), st.floats(allow_nan=True,

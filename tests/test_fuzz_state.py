@@ -20,6 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import key_paths
 from fuzzysmc._io import OWNER_FILE, RECORD_FORMAT, OutputFolder
 from fuzzysmc.campaign import CampaignStore
 from fuzzysmc.campaign._store import FORMAT, check_manifest
@@ -45,17 +46,8 @@ hostile = st.one_of(
 )
 
 
-def _paths(obj, prefix=()):
-    out = []
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out.append((*prefix, k))
-            out += _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj[:3]):  # the first entries of long matrices are enough
-            out.append((*prefix, i))
-            out += _paths(v, (*prefix, i))
-    return out
+def _paths(obj):
+    return key_paths(obj, first=3)  # the first entries of long matrices are enough
 
 
 def _mutate(doc, where, value, how):
