@@ -715,3 +715,35 @@ def test_design_save_to_an_empty_name(tmp_path, capsys, monkeypatch, m1_design):
     """10. `design --save ""` exit 2."""
     monkeypatch.chdir(tmp_path)
     _bad(capsys, ["design", m1_design[0], "--save", ""], words=("--save",))
+
+
+@pytest.mark.parametrize("which", ["the file", "the ownership record"])
+def test_a_full_disk_is_an_environment_error_and_leaves_nothing_half_written(
+        tmp_path, capsys, monkeypatch, which):
+    """4. ENOSPC (simulated: the rename of the file, or the write of the ownership record,
+    fails with "No space left on device") is exit 2 with "environment: ... free some space",
+    never "a bug" nor a traceback; no trajectory.npz is left and the record does not list a
+    file that is not there."""
+    import errno
+
+    from fuzzysmc import _io
+
+    real_replace = _io.os.replace
+
+    def full(src, dst, *a, **k):
+        target = str(dst).endswith(".fuzzysmc-owned.json") == (which == "the ownership record")
+        if target:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_replace(src, dst, *a, **k)
+
+    monkeypatch.setattr(_io.os, "replace", full)
+    out = tmp_path / "o"
+    code = main(["simulate", str(_m1(tmp_path)), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(_lines(err)) == 1 and "environment:" in err, err
+    assert "free some space" in err and "a bug" not in err
+    assert not (out / "trajectory.npz").exists()
+    record = out / ".fuzzysmc-owned.json"
+    if record.exists():
+        assert "trajectory.npz" not in json.loads(record.read_text())["files"]
+    assert not [p for p in out.glob(".fuzzysmc-tmp-*")] if out.exists() else True

@@ -41,7 +41,7 @@ import threading
 from pathlib import Path
 
 from ._json import dumps, read_json
-from .errors import InputError, MachineError, OutputError, machine_error
+from .errors import FuzzySMCError, InputError, MachineError, OutputError, machine_error
 
 __all__ = ["write_json_atomic", "write_text_atomic", "write_bytes_atomic", "cache_dir",
            "OutputFolder", "OWNER_FILE", "LOCK_FILE", "TMP_PREFIX", "RECORD_FORMAT"]
@@ -102,6 +102,8 @@ def _atomic_write(path: Path, data: bytes, *, before_replace=None) -> None:
             before_replace()
         os.replace(tmp, path)
         tmp = None
+    except FuzzySMCError:  # the record's own error (a MachineError is an OSError too)
+        raise
     except OSError as exc:
         raise machine_error(exc, f"write {path}") from None
     finally:

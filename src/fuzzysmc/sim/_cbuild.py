@@ -115,6 +115,8 @@ def _run_compiler(compiler: str, source: str, folder: Path, what: str) -> Path:
             raise _CompileFailedError(err[0] if err else f"exit code {proc.returncode}")
         done, tmp_so = Path(tmp_so), None
         return done
+    except MachineError:  # an OSError too: already says what to do
+        raise
     except OSError as exc:
         raise MachineError(f"cannot compile the {what} in {folder} ({exc.strerror or exc}); "
                            "free some space or set FUZZYSMC_CACHE to another folder") from None
