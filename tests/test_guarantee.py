@@ -33,7 +33,7 @@ OWN = {
             {"name": "b", "A": [[0, 1], [3, -1]], "B": [[0], [2]],
              "memberships": [{"type": "complement", "rule": "a"}]},
         ]},
-    "controller": {"epsilon": 0.5, "umax": 3.0},
+    "controller": {"epsilon": 0.5, "umax": 1.5},
     "simulation": {"x0": [0.2, 0.0], "horizon": 8.0, "step": 1e-3},
     "simulation.disturbance": None,
 }
@@ -63,7 +63,11 @@ def _boundary_and_inside(roa, count: int, seed: int) -> np.ndarray:
 
 
 def _plant_of(cfg, roa):
-    return cfg.plant if roa.holds_for == "plant" and cfg.plant is not None else TSPlant(cfg.model)
+    """What the set holds for; a sector model is simulated on its plant, which it equals on
+    the region (a stronger test than the claim; TSPlant refuses a sector model)."""
+    if cfg.plant is not None and (roa.holds_for == "plant" or cfg.model.premise_map is not None):
+        return cfg.plant
+    return TSPlant(cfg.model)
 
 
 def _try_to_break(cfg, name, spec, roa, *, count, seed, horizon=None, disturbances=None):
@@ -129,12 +133,15 @@ def test_the_paper_sets_are_certified_and_survive_sampling(paper_sets):
     assert runs >= 4 * 16
 
 
-def test_maglev_pdc_set_holds_for_the_plant_with_the_actuator_limit():
-    """Khalil's magnetic levitation (exact sector model, umax = 39.24 binds the PDC set)."""
+def test_maglev_pdc_set_with_the_actuator_limit():
+    """Khalil's magnetic levitation (sector model, umax = 39.24 binds the PDC set). The
+    sector bounds are found by optimisation, not proved, so the set holds for the T-S model,
+    with the modelling error next to it."""
     cfg = load_config(ROOT / "examples" / "maglev.toml")
     specs, designs, sets = _sets(cfg)
     roa = sets["pdc"]
-    assert roa.certified and roa.holds_for == "plant" and "actuator" in roa.reason
+    assert roa.certified and roa.holds_for == "model" and "actuator" in roa.reason
+    assert "not a proof" in roa.description["modelling_error"]["kind"]
     assert _try_to_break(cfg, "pdc", specs["pdc"], roa, count=12, seed=2, horizon=2.0,
                          disturbances=[Disturbance()]) == 12 + 2 * cfg.model.n
     # its SMC uses a boundary layer: no convergence argument, and it says so
@@ -162,7 +169,7 @@ def test_own_system_with_a_binding_actuator_limit():
                    disturbance_bound=D, holds_for="plant")
     assert roa.certified and free.certified
     assert "actuator" in roa.reason and roa.level < free.level  # the limit binds
-    assert roa.description["u_bound"] <= 3.0
+    assert roa.description["u_bound"] <= 1.5
     from fuzzysmc.sim import smc_controller
 
     spec = smc_controller(cfg.model, design, cfg.controller)
@@ -222,3 +229,25 @@ def test_the_roa_objective_beats_the_margin_design_where_the_actuator_binds():
     assert _try_to_break(replace(cfg, design=replace(cfg.design, objective="roa")), "pdc",
                          specs["pdc"], sets["roa"]["pdc"], count=10, seed=5, horizon=2.0,
                          disturbances=[Disturbance()]) == 10 + 2 * cfg.model.n
+
+
+def test_what_a_review_found_stays_fixed():
+    """An initial gain above rho_max (the engine projects it at once, the proof credited it:
+    a certified set whose runs left it) is refused; a decreasing linear grade has its slope
+    (it was taken as 0, so h' was taken as 0); roa_umax does not restrict the surface's
+    Finsler multipliers."""
+    from fuzzysmc.control import ControllerOptions
+    from fuzzysmc.errors import InputError
+    from fuzzysmc.fuzzy import Linear
+
+    with pytest.raises(InputError, match="rho_max"):
+        ControllerOptions(rho0=(2.0, 0.0), rho_max=0.1)
+    z = np.linspace(-1, 1, 20001)
+    for lo, hi in ((1.2, -0.1), (-0.1, 1.2), (-3.0, 3.0)):
+        g = Linear(lo, hi)
+        true = float(np.max(np.abs(np.gradient(g.value(z), z))))
+        assert g.slope(-1.0, 1.0) >= true * (1 - 1e-6) > 0
+    cfg = _own_config()
+    base = design_surface(cfg.model, replace(cfg.design, objective="roa"))
+    tight = design_surface(cfg.model, replace(cfg.design, objective="roa", roa_umax=0.1))
+    assert np.allclose(base.X, tight.X, rtol=1e-6, atol=1e-9)

@@ -198,13 +198,11 @@ class Config:
     @property
     def holds_for(self) -> str:
         """What a certified set of this config holds for: "plant" when the T-S model is the
-        plant on its region (a matrices-only model without [plant], or a sector model whose
-        exactness check passed), else "model" (SDC/Jacobian operating-point models)."""
-        if self.plant is None:
-            return "plant"
-        if self.sector is not None and self.sector.check.exact:
-            return "plant"
-        return "model"
+        plant (a matrices-only model without [plant]), else "model". A sector model is exact
+        wherever its premises stay within their bounds, but those bounds are found by
+        optimisation and its exactness check samples the region: neither is a proof, so its
+        sets hold for the T-S model too (the modelling error is reported next to them)."""
+        return "plant" if self.plant is None else "model"
 
     def disturbance_bound(self) -> tuple[float | None, str]:
         """(D, where it comes from): ``[guarantee] disturbance_bound``, else the sum of the

@@ -58,3 +58,7 @@ class ControllerOptions:
         check_fields(self)
         if len(self.rho0) != 2 or min(self.rho0) < 0:
             raise InputError("expected two numbers >= 0", name="rho0", owner="ControllerOptions")
+        if max(self.rho0) > self.rho_max:
+            raise InputError(f"expected initial gains <= rho_max = {self.rho_max:g} (the gains "
+                             "are projected onto [0, rho_max])", name="rho0",
+                             owner="ControllerOptions")

@@ -45,7 +45,7 @@ def design_pdc(model: TSModel, options: DesignOptions | None = None) -> PDCDesig
     ``vertex_max_real_eig`` is the largest real part of the eigenvalues of A_i - B_i K_i (a
     necessary condition, rechecked in NumPy).
     """
-    res = design_corrected(model, options or DesignOptions())
+    res = design_corrected(model, options or DesignOptions(), state_feedback=True)
     K = np.array([-res.F[i] @ np.linalg.inv(res.X) for i in range(model.r)])
     worst = max(float(np.max(np.linalg.eigvals(model.A[i] - model.B[i] @ K[i]).real))
                 for i in range(model.r))

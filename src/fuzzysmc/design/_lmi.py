@@ -273,7 +273,7 @@ ROA_MARGIN_FACTOR = 100
 def _roa_bounds(region, umax: float, scaling: Scaling, n: int) -> dict:
     """The ``roa`` objective's bounds in the normalised coordinates: X~ = D X D, so
     X_kk <= b_k^2 is X~_kk <= (d_k b_k)^2, and F = beta F~ D^-1 makes the actuator LMI
-    [[(umax / beta)^2, F~_jl], [F~_jl^T, X~]] >= 0 (a congruence with diag(1, D))."""
+    [[(umax / beta)^2, F~_jl], [F~_jl^T, X~]] >= 0 (a congruence with diag(1 / beta, D))."""
     d = np.asarray(scaling.d, dtype=float)
     bounds = []
     for k, lo, hi in region:
@@ -455,16 +455,22 @@ def _message(verdict: str, path: _Path, rank: RankProof, structural: list[str]) 
 
 
 # -- corrected method -------------------------------------------------------------------------
-def design_corrected(model: TSModel, options: DesignOptions | None = None) -> DesignResult:
+def design_corrected(model: TSModel, options: DesignOptions | None = None, *,
+                     state_feedback: bool = False) -> DesignResult:
     """Corrected surface design (docs/theory.md section 3), normalised, polished, rechecked.
 
     Objectives: ``margin`` maximises t (then polishes); ``decay`` bisects on the decay rate
     alpha (each step a margin problem on the path that certified alpha = 0), then designs at
     0.99 of the largest feasible alpha (0.9, 0.5 if that fails the recheck): the alpha
     returned is certified, and ``extra["decay"]`` says where the bisection stopped and why;
-    ``condition`` minimises kappa with I <= X <= kappa I at margin ``condition_margin``.
+    ``condition`` minimises kappa with I <= X <= kappa I at margin ``condition_margin``;
+    ``roa`` maximises log det X in the region (and, with ``state_feedback``, under the actuator
+    LMI of the gains K_j = -F_j X^-1; for the sliding surface the F_j are Finsler multipliers
+    and ``roa_umax`` does not apply).
     """
     options = replace(options or DesignOptions(), method="corrected")
+    if not state_feedback:
+        options = replace(options, roa_umax=float("inf"))
     resolve_solver(options.solver)  # the configured solver must exist (fallbacks may not)
     t_start = time.perf_counter()
     A, B = model.A, model.B

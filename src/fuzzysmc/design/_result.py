@@ -75,7 +75,7 @@ class DesignOptions:
         "maximise the decay rate alpha by bisection (the design is made at 0.99 of the largest "
         "feasible alpha, and the result's extra.decay says where the bisection stopped and "
         "why); ``condition``: minimise the condition-number bound kappa (I <= X <= kappa I) "
-        "at margin ``condition_margin``; ``roa``: at polish_fraction of the best margin, "
+        "at margin ``condition_margin``; ``roa``: with every LMI <= -100 cert_tol I, "
         "maximise log det X subject to X_kk <= b_k^2 for every bound |x_k| <= b_k of the "
         "model's region and, with ``roa_umax``, [[umax^2, F_jl], [F_jl^T, X]] >= 0 (so "
         "|K_j,l x| <= umax on {x^T X^-1 x <= 1} for the state-feedback gains K_j = -F_j X^-1): "

@@ -348,7 +348,8 @@ KINDS: dict[str, MembershipKind] = {
         "{ double t = (z - p[0]) / (p[1] - p[0]); g = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);"
         " dg = (t >= 0.0 && t < 1.0) ? 1.0 / (p[1] - p[0]) : 0.0; }", _linear_check,
         "(z - lo) / (hi - lo) clipped to [0, 1] (the sector-nonlinearity grade)",
-        _monotone_bounds(_linear), lambda lo, hi, p0, p1: _ramp_slope(lo, hi, (p0, p1))),
+        _monotone_bounds(_linear),
+        lambda lo, hi, p0, p1: _ramp_slope(lo, hi, (min(p0, p1), max(p0, p1)))),
 }
 
 

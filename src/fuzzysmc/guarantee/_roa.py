@@ -248,6 +248,7 @@ class _SMCConstants:
 
     a: float          # max_i ||P^1/2 A_i P^-1/2||
     bt: float         # max_i ||P^1/2 B_i||             (>= ||P^1/2 B(h)||, a convex norm)
+    bd: float         # max_ij ||P^1/2 (B_i - B_j)||    (||P^1/2 B'|| <= bd ||h'||_1 / 2)
     g1: float         # max_ij ||P^1/2 A_i B_j||        (>= ||P^1/2 A(h) B(h)||)
     g2: float         # max_ij ||B_i^T P A_j P^-1/2||   (>= ||B(h)^T P A(h) P^-1/2||)
     s: float          # sqrt(lambda_min P) sigma_lower <= sigma_min(P^1/2 B(h))
@@ -270,17 +271,18 @@ def _smc_check(k: _SMCConstants, c0: float, c_max: float, umax: float) -> dict |
     """The reaching-phase bound of theory.md 7.3 from the level c0: the numbers when it proves
     that x stays in {V <= c_out} with c_out <= c_max (the region) and |u| <= umax, else None.
 
-    ||S(t)||_inf <= sigma0 - eta t until t_r = sigma0 / eta, so int ||S||_2 dt <= sqrt(m) sigma0
-    t_r / 2; the surface component xi = (I - B C) x has ||xi||_P' <= (g1 + bt ||h'||_1) ||S|| and
-    x = xi + B S, so with ||h'||_1 <= L ||x||_P <= L Ybar:
-    ||x(t)||_P <= Y0 + (g1 + bt L Ybar) int ||S|| + bt ||S|| < Ybar for the smallest such Ybar.
+    ||S(t)||_2 <= sigma - eta t until t_r = sigma / eta (sigma = ||x0||_P / s >= ||S(0)||_2), so
+    int ||S||_2 dt <= sigma t_r / 2; the surface component xi = (I - B C) x has
+    ||xi||_P' <= (g1 + bd ||h'||_1 / 2) ||S|| and x = xi + B S, so with ||h'||_1 <= L ||x||_P:
+    ||x(t)||_P <= Y* = (Y0 + g1 I_S + bt sigma) / (1 - bd L I_S / 2) (any bound above Y* closes
+    the continuity argument; Ybar is Y* widened by 1e-9).
     """
     y0 = math.sqrt(c0)
-    sigma0 = y0 / k.s                      # ||S(0)||_inf <= ||S(0)||_2 <= ||x0||_P / s
+    sigma0 = y0 / k.s                      # ||S(0)||_2 <= ||x0||_P / s
     t_r = sigma0 / k.eta
-    int_s = math.sqrt(k.m) * sigma0 * t_r / 2
-    s0 = math.sqrt(k.m) * sigma0           # >= ||S(t)||_2 during reaching
-    room = 1.0 - k.bt * k.L * int_s
+    int_s = sigma0 * t_r / 2
+    s0 = sigma0                            # >= ||S(t)||_2 during reaching
+    room = 1.0 - k.bd * k.L * int_s / 2
     if not room > 0:
         return None
     ybar = (y0 + k.g1 * int_s + k.bt * s0) / room * (1 + 1e-9)
@@ -291,7 +293,8 @@ def _smc_check(k: _SMCConstants, c0: float, c_max: float, umax: float) -> dict |
     rho0 = min(k.rho0[0] + k.gamma[0] * k.cbn * int_s, k.rho_max)
     rho1 = min(k.rho0[1] + k.gamma[1] * k.cbn * int_s * xbar, k.rho_max)
     cax = min(k.a / k.s, k.g2 / k.s ** 2) * ybar          # ||C A x||
-    cdx = k.L * ybar * (k.bt * ybar + 2 * k.bt ** 2 * s0) / k.s ** 2  # ||C' x||
+    # C'x = M^-1 (B'^T P xi - B^T P B' S) with ||xi||_P <= ||x||_P
+    cdx = k.bd * k.L * ybar * (ybar + k.bt * s0) / (2 * k.s ** 2)
     u_bound = cax + cdx + k.epsilon + k.cbn * (rho0 + rho1 * xbar)
     if not u_bound <= umax:
         return None
@@ -372,6 +375,8 @@ def smc_roa(model, design, options, *, disturbance_bound: float, holds_for: str,
     consts = _SMCConstants(
         a=max(float(np.linalg.norm(Ph @ A @ Pmh, 2)) for A in model.A),
         bt=max(float(np.linalg.norm(Ph @ B, 2)) for B in model.B),
+        bd=max((float(np.linalg.norm(Ph @ (Bi - Bj), 2)) for Bi in model.B for Bj in model.B),
+               default=0.0),
         g1=max(float(np.linalg.norm(Ph @ A @ B, 2)) for A in model.A for B in model.B),
         g2=max(float(np.linalg.norm(B.T @ P @ A @ Pmh, 2)) for A in model.A for B in model.B),
         s=_sigma_lower_PB(Ph, model.B, w, design.certificate.rank.sigma_lower), L=L,
