@@ -254,6 +254,7 @@ class _Path:
     polished: bool = False
     note: str = ""
     margin_ok: bool = True  # t* > min_margin (always True for the condition objective)
+    alpha: float = 0.0  # the decay rate the point is certified for
 
     @property
     def certified(self) -> bool:
@@ -286,9 +287,36 @@ def _roa_bounds(region, umax: float, scaling: Scaling, n: int) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class RelaxationSolution:
+    """What :func:`solve_relaxation` returns.
+
+    Attributes
+    ----------
+    status : str
+    margin : float
+        t* (normalised; nan when the solver failed). For ``objective = "condition"`` kappa.
+    X, F, slacks : original coordinates (None / empty when the solver gave no point)
+    timings : dict
+    polished : bool
+    alpha : float
+        The decay rate the returned point satisfies (1/s): the requested one, or more for the
+        ``roa`` objective.
+    """
+
+    status: str
+    margin: float
+    X: np.ndarray | None
+    F: np.ndarray | None
+    slacks: dict
+    timings: dict
+    polished: bool
+    alpha: float
+
+
 def solve_relaxation(A: np.ndarray, B: np.ndarray, options: DesignOptions, *, solver: str,
                      relaxation: str, alpha: float, scaling: Scaling, polish: bool,
-                     objective: str = "margin", shape=(), region=()):
+                     objective: str = "margin", shape=(), region=()) -> RelaxationSolution:
     """Solve the corrected conditions under ``relaxation`` in normalised coordinates.
 
     Returns
@@ -311,16 +339,24 @@ def solve_relaxation(A: np.ndarray, B: np.ndarray, options: DesignOptions, *, so
     _add_timings(timings, first.timings)
     v, polished = first.v, False
     feasible = first.v is not None and (mode == "condition" or first.value > options.min_margin)
+    used_alpha = alpha
     if feasible and objective == "roa":
         # the conditions are homogeneous in (X, F): a margin fixed at 100 cert_tol (not a
         # fraction of t*, found with X >= x_min I) leaves X free to fit the region and the
-        # actuator, and still clears the recheck's threshold
-        pol = _solve_problem(blocks, ctx.vars, mode="roa", solver=solver, options=options, n=n,
+        # actuator, and still clears the recheck's threshold; a decay rate of half the one the
+        # margin design implies (t* / (2 lambda_max X)) is imposed (+ 2 alpha X), or the loop
+        # would keep almost none
+        X0 = ctx.values(first.v)[0]
+        extra_rate = first.value / (4.0 * float(np.linalg.eigvalsh(X0).max()))
+        ctx_roa = SolverContext(As, Bs, scaling.tau * alpha + extra_rate, shape=shape)
+        pol = _solve_problem(get_relaxation(relaxation).blocks(ctx_roa), ctx_roa.vars,
+                             mode="roa", solver=solver, options=options, n=n,
                              fixed_margin=ROA_MARGIN_FACTOR * options.cert_tol,
                              roa_bounds=_roa_bounds(region, options.roa_umax, scaling, n))
         _add_timings(timings, pol.timings)
         if pol.v is not None:
-            v, polished = pol.v, True
+            v, polished, ctx = pol.v, True, ctx_roa
+            used_alpha = alpha + extra_rate / scaling.tau
     elif feasible and polish and mode == "margin":
         _, F1, _ = ctx.values(first.v)
         g1 = max(float(np.max(np.linalg.norm(F1.reshape(F1.shape[0], -1), axis=1))), 1e-9)
@@ -330,11 +366,13 @@ def solve_relaxation(A: np.ndarray, B: np.ndarray, options: DesignOptions, *, so
         if pol.v is not None:
             v, polished = pol.v, True
     if v is None:
-        return first.status, first.value, None, None, {}, timings, False
+        return RelaxationSolution(first.status, first.value, None, None, {}, timings, False,
+                                  alpha)
     Xs, Fs, slacks_s = ctx.values(v)
     X, F = scaling.X_original(Xs), scaling.F_original(Fs)
     slacks = {k: scaling.phi_original(s) for k, s in slacks_s.items()}
-    return first.status, first.value, X, F, slacks, timings, polished
+    return RelaxationSolution(first.status, first.value, X, F, slacks, timings, polished,
+                              used_alpha)
 
 
 def _run_path(model: TSModel, options: DesignOptions, solver: str, relaxation: str, alpha: float,
@@ -345,20 +383,22 @@ def _run_path(model: TSModel, options: DesignOptions, solver: str, relaxation: s
     except Exception as exc:  # SolverUnavailableError: a fallback that is not installed
         return _Path(solver, relaxation, "not installed", float("nan"), None, None, {}, None, {},
                      note=str(exc))
-    status, margin, X, F, slacks, timings, polished = solve_relaxation(
+    sol = solve_relaxation(
         model.A, model.B, options, solver=solver_name, relaxation=relaxation, alpha=alpha,
         scaling=scaling, polish=options.polish if polish is None else polish,
         objective=options.objective, shape=shape, region=model.region)
+    status, margin, X, F, slacks, timings, polished = (sol.status, sol.margin, sol.X, sol.F,
+                                                        sol.slacks, sol.timings, sol.polished)
     cert = None
     if X is not None:
         t0 = time.perf_counter()
-        cert = certify_corrected(model.A, model.B, X, F, alpha=alpha, relaxation=relaxation,
+        cert = certify_corrected(model.A, model.B, X, F, alpha=sol.alpha, relaxation=relaxation,
                                  slacks=slacks, scaling=scaling, cert_tol=options.cert_tol,
                                  grid_resolution=options.grid_resolution, rank=rank, shape=shape)
         timings["certificate_s"] = time.perf_counter() - t0
     margin_ok = options.objective == "condition" or bool(margin > options.min_margin)
     return _Path(solver_name, relaxation, status, margin, X, F, slacks, cert, timings, polished,
-                 margin_ok=margin_ok)
+                 margin_ok=margin_ok, alpha=sol.alpha)
 
 
 def _paths(options: DesignOptions) -> list[tuple[str, str]]:
@@ -506,6 +546,7 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None, *,
     if options.objective == "roa" and chosen.polished:
         extra["best_margin"] = chosen.margin  # the returned point keeps ROA_MARGIN_FACTOR tol
         margin = ROA_MARGIN_FACTOR * options.cert_tol
+        alpha = chosen.alpha  # the decay rate the roa design keeps (certified with it)
     diagnosis = []
     if verdict != "certified":
         diagnosis += structural
@@ -552,9 +593,10 @@ def _decay(model, options, scaling, rank, start: _Path, shape=()):
     needed = max(options.min_margin, 1e3 * options.cert_tol)
     for step in range(options.bisection_steps):
         mid = 0.5 * (lo + hi)
-        status, margin, *_ = solve_relaxation(
+        sol = solve_relaxation(
             model.A, model.B, options, solver=start.solver, relaxation=start.relaxation,
             alpha=mid, scaling=scaling, polish=False, shape=shape)
+        status, margin = sol.status, sol.margin
         info["steps"] = step + 1
         if status in _OK and margin > needed:
             lo = mid
