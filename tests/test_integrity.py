@@ -747,3 +747,23 @@ def test_a_full_disk_is_an_environment_error_and_leaves_nothing_half_written(
     if record.exists():
         assert "trajectory.npz" not in json.loads(record.read_text())["files"]
     assert not [p for p in out.glob(".fuzzysmc-tmp-*")] if out.exists() else True
+
+
+def test_a_folder_replaced_while_the_command_runs_gets_nothing_more(tmp_path):
+    """A new user's trial: during a run, `mv out out.old; ln -s victim out` sent the next
+    files into the victim folder. The folder's identity (device, inode) is kept when it is
+    opened and checked before every write and before the lock is removed."""
+    from fuzzysmc._io import LOCK_FILE, OutputFolder
+    from fuzzysmc.errors import OutputError
+
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    victim.mkdir()
+    (victim / LOCK_FILE).write_text('{"pid": 1}')  # someone else's lock there
+    with OutputFolder(out, "simulate", outputs=("a.txt", "b.txt")) as folder:
+        folder.write(out / "a.txt", b"first")
+        out.rename(tmp_path / "out.old")
+        out.symlink_to(victim)
+        with pytest.raises(OutputError, match="moved or replaced"):
+            folder.write(out / "b.txt", b"second")
+    assert sorted(p.name for p in victim.iterdir()) == [LOCK_FILE]
+    assert (tmp_path / "out.old" / "a.txt").read_bytes() == b"first"

@@ -213,6 +213,7 @@ class OutputFolder:
         self.files: dict[str, dict] = {}
         self.previous_kind: str | None = None
         self._lock_fd: int | None = None
+        self._identity: tuple[int, int] | None = None
         self._created: list[Path] = []
         self._wrote = False
 
@@ -231,6 +232,8 @@ class OutputFolder:
         try:
             self._create()
             self.path = Path(os.path.realpath(self.path))  # --out itself may be a link
+            st = os.stat(self.path)
+            self._identity = (st.st_dev, st.st_ino)
             self._lock()
             if any(e.name != LOCK_FILE for e in os.scandir(self.path)):
                 self._check_contents()
@@ -306,10 +309,20 @@ class OutputFolder:
             raise self._fail(f"holds {LOCK_FILE}, which fuzzysmc did not write; move it away "
                              "or choose another --out")
 
+    def _same_folder(self) -> bool:
+        """Whether ``self.path`` is still the folder that was opened (not moved away and
+        replaced by another folder or a link while the command ran)."""
+        try:
+            st = os.lstat(self.path)
+        except OSError:
+            return False
+        return stat.S_ISDIR(st.st_mode) and (st.st_dev, st.st_ino) == self._identity
+
     def _release(self) -> None:
         if self._lock_fd is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(self.path / LOCK_FILE)
+            if self._same_folder():  # never the lock file of another folder
+                with contextlib.suppress(OSError):
+                    os.unlink(self.path / LOCK_FILE)
             os.close(self._lock_fd)
             self._lock_fd = None
         for p in self._created:  # nearest first: leave nothing behind of an unused folder
@@ -431,6 +444,9 @@ class OutputFolder:
         """Refuse to write ``path`` unless it is inside, reached through no link, declared, and
         new or fuzzysmc's own unchanged file."""
         rel = self._rel(path)
+        if self._identity is not None and not self._same_folder():
+            raise self._fail("the folder was moved or replaced while the command ran; "
+                             "nothing more is written")
         if rel in (OWNER_FILE, LOCK_FILE) or Path(rel).name.startswith(TMP_PREFIX):
             raise self._fail(f"{rel} is a name fuzzysmc keeps for itself")
         if self.outputs and not self._declared(rel):
@@ -480,6 +496,9 @@ class OutputFolder:
     def makedirs(self, sub: str) -> Path:
         """Create the sub-folder ``sub`` (fuzzysmc's own, reached through no link)."""
         target = self.path / sub
+        if self._identity is not None and not self._same_folder():
+            raise self._fail("the folder was moved or replaced while the command ran; "
+                             "nothing more is written")
         self._no_link_below(target)
         if target.exists() and not target.is_dir():
             raise self._fail(f"{sub} is a file, not a folder")

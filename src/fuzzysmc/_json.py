@@ -132,6 +132,8 @@ def read_json(path, *, what: str = "JSON file", max_bytes: int = MAX_FILE_BYTES,
     except RecursionError:
         raise InputError(f"nested deeper than {max_depth} levels; expected a {what}",
                          file=str(path)) from None
+    except ValueError as exc:  # an integer of more than 4300 digits (Python's own limit)
+        raise InputError(f"not a {what}: {exc}", file=str(path)) from None
     if depth(obj) > max_depth:
         raise InputError(f"nested deeper than {max_depth} levels; expected a {what}",
                          file=str(path))

@@ -78,7 +78,8 @@ def eval_number(value: object, *, key: str = "value", names: dict | None = None)
             result = float(value)
         except OverflowError:  # an integer beyond the range of a float
             raise InputError("expected a finite number, got an integer of "
-                              f"{len(str(abs(value)))} digits", name=key) from None
+                              f"about {int(value.bit_length() * 0.30103) + 1} digits",
+                              name=key) from None
     elif isinstance(value, str):
         result = _number(value, key, names)
     else:

@@ -816,6 +816,13 @@ def _cmd_basin(args) -> int:
               f"{c['saturated']}; certified area {_g(e['certified_area'])}, empirical "
               f"{_g(e['empirical_area'])}, ratio {_g(ratio)}; counterexamples "
               f"{e['counterexamples']}")
+        if e["certified_not_within_success_norm"]:
+            print(f"{'':<16} {e['certified_not_within_success_norm']} certified cells were not "
+                  f"within success_norm at t_end (slow, not failed): the ratio"
+                  f"{' exceeds 1 for that reason' if ratio and ratio > 1 else ' counts them out'}"
+                  "; a longer horizon shows them converge")
+        if e.get("certified_cells") and not e.get("proof_covers_these_runs"):
+            print(f"{'':<16} not a test of the proof: {e['why_not_covered']}")
     t = brief["timing"]
     print(f"{t['run_steps']} steps in {t['wall_seconds']:.1f} s "
           f"({_g(t['run_steps_per_second'])} steps/s); figure: {Path(args.out) / 'basin.png'}")

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..guarantee import (
     RegionOfAttraction,
+    disturbance_bound_of,
     feedback_roa,
     lqr_lyapunov,
     modelling_error,
@@ -32,9 +33,14 @@ def smc_set(cfg, design, controller=None) -> RegionOfAttraction:
     holds = cfg.holds_for
     if D is None:
         return no_roa(source, holds_for=holds)
+    notes = [f"disturbance bound from {source}"]
+    configured = disturbance_bound_of(cfg.disturbance)
+    if configured is None or configured > D:
+        notes.append(f"the configured disturbance ({cfg.disturbance.label}) reaches "
+                     f"{'any size (noise)' if configured is None else f'{configured:g}'}, "
+                     f"above the assumed {D:g}: the set does not cover the config's scenario")
     return _with_model_error(cfg, smc_roa(cfg.model, design, controller, disturbance_bound=D,
-                                          holds_for=holds,
-                                          assumptions=(f"disturbance bound from {source}",)))
+                                          holds_for=holds, assumptions=tuple(notes)))
 
 
 def _with_model_error(cfg, roa: RegionOfAttraction) -> RegionOfAttraction:

@@ -85,6 +85,26 @@ def slice_ellipse(P: np.ndarray, c: float, plane, others: np.ndarray):
     return centre, Q, q, area
 
 
+def _disturbance_size(dist) -> float | None:
+    """The largest |d_l| the runs' disturbance can take (None with noise)."""
+    from ..guarantee import disturbance_bound_of
+
+    return disturbance_bound_of(dist)
+
+
+def _covered(roa, cfg, D_run) -> tuple[bool, str]:
+    """Whether the basin's runs are what the certified set speaks of: the plant it holds for,
+    and a disturbance within its assumption (a counterexample only counts then)."""
+    if roa.holds_for == "model" and cfg.plant is not None:
+        return False, ("the set holds for the T-S model and the runs are on the plant: a "
+                       "failed certified cell measures the modelling error, not the proof")
+    assumed = roa.description.get("constants", {}).get("D", 0.0)
+    if D_run is None or D_run > assumed + 1e-12:
+        return False, (f"the runs' disturbance (up to {D_run}) exceeds the set's assumption "
+                       f"|d| <= {assumed:g}")
+    return True, ""
+
+
 def _plan_key(plan_dict: dict) -> str:
     text = json.dumps(plan_dict, sort_keys=True, default=str)
     return "basin-" + hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -205,6 +225,12 @@ def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
            "region": [[k, lo, hi] for k, lo, hi in cfg.model.region],
            "controllers": {}, "timing": {"wall_seconds": wall, "run_steps": steps,
                                          "run_steps_per_second": steps / wall if wall else None}}
+    plant_kind = ("the config's plant" if cfg.plant is not None
+                  else "the T-S model (a matrices-only model is its own plant)")
+    dist = cfg.disturbance
+    D_run = _disturbance_size(dist)
+    out["simulated"] = {"plant": plant_kind, "disturbance": dist.label,
+                        "disturbance_bound_of_the_runs": D_run}
     for name in controllers:
         r = results[name]
         roa = sets.get(name)
@@ -214,6 +240,8 @@ def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
         entry = {"label": controllers[name].label, "counts": counts,
                  "empirical_area": empirical, "roa": None if roa is None else roa.to_dict()}
         if roa is not None and roa.certified:
+            entry["proof_covers_these_runs"], entry["why_not_covered"] = _covered(
+                roa, cfg, D_run)
             inside = roa.contains(x0s)
             _, _, _, area = slice_ellipse(roa.P, roa.level, plane, others)
             bad = inside & np.isin(r["code"], [OUTCOMES.index("diverged"),
@@ -226,7 +254,8 @@ def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
         else:
             entry.update({"certified_area": 0.0, "certified_cells": 0,
                           "conservatism_ratio": None, "counterexamples": 0,
-                          "certified_not_within_success_norm": 0})
+                          "certified_not_within_success_norm": 0,
+                          "proof_covers_these_runs": False, "why_not_covered": "no set"})
         entry["grids"] = {"outcome": r["code"].reshape(shape).tolist(),
                           "saturated": r["saturated"].reshape(shape).astype(int).tolist(),
                           "final_state_norm": r["final"].reshape(shape).tolist()}

@@ -197,6 +197,7 @@ def _run(cfg, spec, out, *, client, threads, resume, progress, log, connect_s,
     from ._summary import write_summary
 
     store = CampaignStore(out)  # out: the OutputFolder
+    store.check_mode(resume=resume)  # a refusal before the designs, not after them
     key = spec_digest(cfg.raw)
     # designed again on resume too: the stored plan is used only when it is this one
     plan, info = build_plan(cfg, spec, log=log, allow_uncertified=allow_uncertified)

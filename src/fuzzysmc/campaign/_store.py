@@ -131,14 +131,7 @@ class CampaignStore:
             A new campaign where one exists (without ``--resume``), ``--resume`` where there is
             no campaign, or one of another config or seed.
         """
-        exists = self.folder.owns(self.manifest_path)
-        if exists and not resume and not self.folder.force:
-            raise OutputError(f"{self.root} already holds a campaign: pass --resume to continue "
-                              "it, or choose another --out")
-        if resume and not exists:
-            raise OutputError(f"no campaign of fuzzysmc to resume in {self.root} (no "
-                              "manifest.json written by it, or one changed since)",
-                              argument="resume")
+        exists = self.check_mode(resume=resume)
         if exists and resume:
             manifest = self.read_manifest()
             for field, kind in (("key", str), ("seed", int)):
@@ -157,6 +150,24 @@ class CampaignStore:
         manifest = {"format": FORMAT, **header, "chunks": {}, "pending": {}, "complete": False}
         write_json_atomic(self.manifest_path, manifest)
         return manifest
+
+    def check_mode(self, *, resume: bool) -> bool:
+        """Whether the folder holds this campaign's manifest; refuse a new campaign over one
+        (without ``--resume`` or ``--force``) and a resume of none.
+
+        Raises
+        ------
+        OutputError
+        """
+        exists = self.folder.owns(self.manifest_path)
+        if exists and not resume and not self.folder.force:
+            raise OutputError(f"{self.root} already holds a campaign: pass --resume to continue "
+                              "it, or choose another --out")
+        if resume and not exists:
+            raise OutputError(f"no campaign of fuzzysmc to resume in {self.root} (no "
+                              "manifest.json written by it, or one changed since)",
+                              argument="resume")
+        return exists
 
     def read_manifest(self) -> dict:
         """The manifest as JSON (bounded; its fields are checked by :func:`check_manifest`)."""

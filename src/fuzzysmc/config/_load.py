@@ -240,6 +240,8 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"not UTF-8 text (byte {exc.start})", file=path) from None
     except RecursionError:
         raise ConfigError("not valid TOML (nested too deeply)", file=path) from None
+    except ValueError as exc:  # an integer beyond Python's 4300-digit conversion limit
+        raise ConfigError(f"not valid TOML ({excerpt(str(exc), 120)})", file=path) from None
     try:
         return config_from_dict(raw, path=path)
     except ConfigError as exc:

@@ -110,22 +110,24 @@ def _sym_sqrt(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T, w
 
 
-def region_level(P: np.ndarray, region) -> tuple[float, str]:
+def region_level(P: np.ndarray, region, names=()) -> tuple[float, str]:
     """The largest c with {x^T P x <= c} inside the box ``region`` ((k, lo, hi), ...).
 
     max of x_k over the ellipsoid is sqrt(c (P^-1)_kk), so c = min_k b_k^2 / (P^-1)_kk with
     b_k = min(-lo_k, hi_k) (the equilibrium 0 must be strictly inside). Returns (c, what limits
-    it); c = inf without a region, 0 when 0 is not inside it.
+    it); c = inf without a region, 0 when 0 is not inside it. ``names``: the states' names for
+    the message (default x1, x2, ...).
     """
     X = np.linalg.inv(P)
     best, what = math.inf, "no validity region declared"
     for k, lo, hi in region:
+        name = names[k] if len(names) > k else f"x{k + 1}"
         b = min(-lo, hi)
         if not b > 0:
-            return 0.0, f"the equilibrium x = 0 is not inside the region's bounds of x{k + 1}"
+            return 0.0, f"the equilibrium x = 0 is not inside the region's bounds of {name}"
         c = b * b / X[k, k]
         if c < best:
-            best, what = c, f"the region's bound |x{k + 1}| <= {b:.4g}"
+            best, what = c, f"the region's bound |{name}| <= {b:.4g}"
     return best, what
 
 
@@ -139,7 +141,8 @@ def _shape(P: np.ndarray, c: float) -> tuple[tuple, tuple]:
 
 
 def level_set_roa(P: np.ndarray, region, *, gains=None, umax: float = math.inf,
-                  holds_for: str, what: str, assumptions=()) -> RegionOfAttraction:
+                  holds_for: str, what: str, assumptions=(), state_names=(),
+                  input_names=()) -> RegionOfAttraction:
     """The largest level set of V = x^T P x inside ``region`` and, with ``umax``, on which every
     |K_j,l x| <= umax (``gains`` (r, m, n) or (m, n)): an invariant set of the loop u = -K(h) x
     whenever V' < 0 there for every h (the caller's proof, named in ``what``).
@@ -152,7 +155,7 @@ def level_set_roa(P: np.ndarray, region, *, gains=None, umax: float = math.inf,
     if holds_for not in HOLDS_FOR:
         raise InputError(f"expected one of {', '.join(HOLDS_FOR)}, got {holds_for!r}",
                          name="holds_for")
-    c, limit = region_level(P, region)
+    c, limit = region_level(P, region, state_names)
     X = np.linalg.inv(P)
     if gains is not None and math.isfinite(umax):
         K = np.asarray(gains, dtype=float).reshape(-1, np.shape(gains)[-2], P.shape[0])
@@ -160,7 +163,8 @@ def level_set_roa(P: np.ndarray, region, *, gains=None, umax: float = math.inf,
             for lch, row in enumerate(Kj):
                 q = float(row @ X @ row)
                 if q > 0 and umax * umax / q < c:
-                    c, limit = umax * umax / q, (f"the actuator limit |u{lch + 1}| <= {umax:g} "
+                    u = input_names[lch] if len(input_names) > lch else f"u{lch + 1}"
+                    c, limit = umax * umax / q, (f"the actuator limit |{u}| <= {umax:g} "
                                                  f"(rule {j + 1}'s gain)")
     assumptions = (tuple(assumptions) + ("no disturbance (d = 0): the state-feedback "
                                          "argument is nominal",)
@@ -189,7 +193,8 @@ def feedback_roa(model, K: np.ndarray, P: np.ndarray | None, *, umax: float = ma
         return no_roa(why_not or "no Lyapunov function is proved for the loop", assumptions,
                       holds_for)
     return level_set_roa(P, model.region, gains=K, umax=umax, holds_for=holds_for, what=what,
-                         assumptions=assumptions)
+                         assumptions=assumptions, state_names=model.state_names,
+                         input_names=model.input_names)
 
 
 def lqr_lyapunov(model, K: np.ndarray) -> tuple[np.ndarray | None, str]:
@@ -383,7 +388,7 @@ def smc_roa(model, design, options, *, disturbance_bound: float, holds_for: str,
         lam=float(w.min()), m=model.m, cbn=cbn, eta=eta, D=D, epsilon=opt.epsilon,
         rho0=tuple(float(v) for v in opt.rho0), gamma=(opt.gamma0, opt.gamma1),
         rho_max=opt.rho_max)
-    c_slide, limit = region_level(P, model.region)
+    c_slide, limit = region_level(P, model.region, model.state_names)
     if not (0 < c_slide < math.inf):
         return no_roa(limit if c_slide == 0 else "the model declares no validity region "
                       "(declare [model] region)", base, holds_for)
@@ -398,6 +403,11 @@ def smc_roa(model, design, options, *, disturbance_bound: float, holds_for: str,
                     f"{best['u_bound']:.4g} on the set)" if best else
                     f"actuator limit |u_i| <= {umax:g}")
     if best is None:
+        needs = opt.epsilon + cbn * opt.rho0[0]
+        if math.isfinite(umax) and umax <= needs:
+            return no_roa(f"the actuator limit {umax:g} is at or below what the switching term "
+                          f"alone needs at x = 0 (epsilon + ||CB|| rho0(0) = {needs:g})", base,
+                          holds_for)
         return no_roa("the reaching-phase bound proves no level set inside the region"
                       + (" with the actuator limit" if math.isfinite(umax) else ""), base,
                       holds_for)
