@@ -13,37 +13,46 @@ importable as themselves and export more specialised names. Modules whose name s
 underscore are private.
 """
 
-from .analysis import CompareOptions, run_comparison, run_report
-from .campaign import run_campaign
-from .config import Config, load_config
-from .control import ControllerOptions
-from .deploy import controller_c
-from .design import (
-    DesignOptions,
-    DesignResult,
-    design_corrected,
-    design_paper,
-    design_surface,
-    recertify,
-)
-from .errors import (
-    ConfigError,
-    DimensionError,
-    FuzzySMCError,
-    InputError,
-    UncertifiedDesignError,
-)
-from .fuzzy import TSModel, make_membership
-from .modeling import linearize, sdc_model, sector_model
-from .plants import CartPendulum, EquationPlant, TSPlant
-from .sim import (
-    Disturbance,
-    SimulationOptions,
-    SimulationResult,
-    feedback_controller,
-    simulate,
-    smc_controller,
-)
+import importlib
+
+#: where each public name is defined; imported on first use (PEP 562), so ``import fuzzysmc``
+#: and the CLI start without matplotlib, cvxpy, scipy or sympy (and Ctrl-C during start-up
+#: finds the CLI's own handler)
+_SOURCES = {
+    "CompareOptions": "analysis", "run_comparison": "analysis", "run_report": "analysis",
+    "run_campaign": "campaign", "Config": "config", "load_config": "config",
+    "ControllerOptions": "control", "controller_c": "deploy",
+    "DesignOptions": "design", "DesignResult": "design", "design_corrected": "design",
+    "design_paper": "design", "design_surface": "design", "recertify": "design",
+    "ConfigError": "errors", "DimensionError": "errors", "FuzzySMCError": "errors",
+    "InputError": "errors", "UncertifiedDesignError": "errors",
+    "TSModel": "fuzzy", "make_membership": "fuzzy",
+    "linearize": "modeling", "sdc_model": "modeling", "sector_model": "modeling",
+    "CartPendulum": "plants", "EquationPlant": "plants", "TSPlant": "plants",
+    "Disturbance": "sim", "SimulationOptions": "sim", "SimulationResult": "sim",
+    "feedback_controller": "sim", "simulate": "sim", "smc_controller": "sim",
+}
+
+
+#: the subpackages, importable as attributes too (``fuzzysmc.sim``)
+_PACKAGES = ("analysis", "campaign", "config", "control", "deploy", "design", "errors", "fuzzy",
+             "guarantee", "modeling", "plants", "sim", "cli")
+
+
+def __getattr__(name: str):
+    if name in _PACKAGES:
+        return importlib.import_module(f".{name}", __name__)
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module 'fuzzysmc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{source}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
 
 __version__ = "0.2.0"
 
