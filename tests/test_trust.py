@@ -211,7 +211,8 @@ def test_fallback_path_certifies_and_says_so(paper_config, monkeypatch):
     def flaky(*args, **kwargs):
         calls.append((kwargs["solver"], kwargs["relaxation"]))
         if len(calls) == 1:  # the configured path: the solver fails
-            return "solver_error", float("nan"), None, None, {}, {}, False
+            return lmi_module.RelaxationSolution("solver_error", float("nan"), None, None, {},
+                                                 {}, False, kwargs["alpha"])
         return real(*args, **kwargs)
 
     monkeypatch.setattr(lmi_module, "solve_relaxation", flaky)
