@@ -321,6 +321,11 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
             grid = np.array(entry["grids"]["outcome"]).T
             ax.pcolormesh(xs, ys, grid, cmap=ListedColormap(_COLOURS), vmin=-0.5,
                           vmax=len(OUTCOMES) - 0.5, shading="nearest")
+            sat = np.array(entry["grids"]["saturated"]).astype(bool)
+            if sat.any():  # cells whose input reached umax: a small cross over their outcome
+                ia, ib = np.nonzero(sat)
+                ax.scatter(xs[ia], ys[ib], marker="x", s=max(4.0, 900.0 / grid.size ** 0.5),
+                           color="black", alpha=0.45, linewidths=0.6)
             roa = entry["roa"]
             if roa and roa["certified"]:
                 centre, Q, q, _ = slice_ellipse(np.array(roa["P"]), roa["level"], plane, others)
@@ -348,8 +353,12 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
             ax.set_xlabel(summary["plane"][0])
             ax.set_ylabel(summary["plane"][1])
         handles = [plt.Rectangle((0, 0), 1, 1, color=col) for col in _COLOURS]
-        fig.legend(handles, [o.replace("_", " ") for o in OUTCOMES], loc="outside lower center",
-                   ncol=len(OUTCOMES), fontsize=8)
+        labels = [o.replace("_", " ") for o in OUTCOMES]
+        handles += [plt.Line2D([], [], color="black", alpha=0.45, marker="x", ls="none"),
+                    plt.Line2D([], [], color="black", lw=1.6),
+                    plt.Line2D([], [], color="0.3", ls="--", lw=0.9)]
+        labels += ["saturated", "certified set", "validity region"]
+        fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
         out = {}
         for fmt in ("png", "svg"):
             data = io.BytesIO()
