@@ -767,3 +767,37 @@ def test_a_folder_replaced_while_the_command_runs_gets_nothing_more(tmp_path):
             folder.write(out / "b.txt", b"second")
     assert sorted(p.name for p in victim.iterdir()) == [LOCK_FILE]
     assert (tmp_path / "out.old" / "a.txt").read_bytes() == b"first"
+
+
+def test_a_kill_between_the_record_and_the_rename_leaves_a_resumable_folder(tmp_path):
+    """Fresh-clone CI found it (test_sigkill_then_resume_is_bit_identical): the record is
+    updated before the rename, so a SIGKILL between the two left a manifest the record did
+    not describe, and --resume refused it as "changed since". The record now keeps the
+    version before as well: the file in place is still fuzzysmc's."""
+    import hashlib as _h
+
+    from fuzzysmc._io import OutputFolder
+
+    out = tmp_path / "o"
+    with OutputFolder(out, "campaign", outputs=("manifest.json",)) as folder:
+        folder.write(out / "manifest.json", b"version 1")
+    # the state a kill leaves: the record names version 2 (with version 1 as the one before),
+    # the rename of version 2 never happened
+    record = out / ".fuzzysmc-owned.json"
+    data = json.loads(record.read_text())
+    v1 = data["files"]["manifest.json"]
+    data["files"]["manifest.json"] = {"size": 9, "sha256": _h.sha256(b"version 2").hexdigest(),
+                                      "kind": "campaign",
+                                      "previous": {"size": v1["size"], "sha256": v1["sha256"]}}
+    record.write_text(json.dumps(data))
+    with OutputFolder(out, "campaign", outputs=("manifest.json",)) as folder:
+        assert folder.owns(out / "manifest.json")
+        folder.write(out / "manifest.json", b"version 3")
+    assert (out / "manifest.json").read_bytes() == b"version 3"
+    # a user's own content is still never taken for either version: refused at the open
+    from fuzzysmc.errors import OutputError
+
+    (out / "manifest.json").write_bytes(b"mine")
+    with pytest.raises(OutputError, match="did not write"):
+        OutputFolder(out, "campaign", outputs=("manifest.json",)).open()
+    assert (out / "manifest.json").read_bytes() == b"mine"

@@ -7,9 +7,11 @@ Output folder policy (README, "Output folders"):
   fuzzysmc's would be is refused, dangling or not); ``--out`` itself may be a link the user
   made, and is resolved once when the folder is opened;
 * fuzzysmc writes only files it owns: ``.fuzzysmc-owned.json`` records, for every file
-  fuzzysmc wrote there, its size and SHA-256; a file is replaced only while it still has them
-  (a record edited to name a user's file, or a file changed since, is not fuzzysmc's), and
-  nothing else is ever replaced or deleted (an :class:`~fuzzysmc.errors.OutputError`, exit 2);
+  fuzzysmc wrote there, its size and SHA-256 (and those of the version before, which a kill
+  between the record's update and the rename leaves in place); a file is replaced only while
+  it still has one of them (a record edited to name a user's file, or a file changed since,
+  is not fuzzysmc's), and nothing else is ever replaced or deleted (an
+  :class:`~fuzzysmc.errors.OutputError`, exit 2);
 * one command at a time: ``.fuzzysmc-lock`` is held (``flock``) for the whole command; a
   second command is refused with the holder's PID; a lock left by a process that died is
   taken over (the kernel released it with the process);
@@ -363,14 +365,17 @@ class OutputFolder:
                              "an older fuzzysmc wrote it without checksums); choose another "
                              "--out")
         for rel, entry in files.items():
-            if not (_safe_relative(rel) and isinstance(entry, dict)
-                    and isinstance(entry.get("size"), int) and not isinstance(
-                        entry.get("size"), bool) and entry["size"] >= 0
-                    and isinstance(entry.get("sha256"), str) and _SHA.fullmatch(entry["sha256"])):
+            previous = entry.get("previous") if isinstance(entry, dict) else None
+            if not (_safe_relative(rel) and _version_ok(entry)
+                    and (previous is None or _version_ok(previous))):
                 raise self._fail(f"{bad} (entry {rel[:80]!r}); choose another --out")
         self.previous_kind = data["kind"]
         self.files = {rel: {"size": e["size"], "sha256": e["sha256"],
-                            "kind": str(e.get("kind", data["kind"]))} for rel, e in files.items()}
+                            "kind": str(e.get("kind", data["kind"])),
+                            **({"previous": {"size": e["previous"]["size"],
+                                             "sha256": e["previous"]["sha256"]}}
+                               if e.get("previous") else {})}
+                      for rel, e in files.items()}
 
     def _check_outputs(self) -> None:
         """Every existing entry the command may write must be fuzzysmc's own, unchanged."""
@@ -424,7 +429,9 @@ class OutputFolder:
 
     def owns(self, path: str | os.PathLike) -> bool:
         """Whether ``path`` (absolute, or relative to the folder) is a regular file fuzzysmc
-        wrote here and that still has the size and SHA-256 the record holds."""
+        wrote here and that still has the size and SHA-256 the record holds: the version
+        written last, or the one before it (the record is updated before the rename, so a
+        process killed between the two leaves the previous version in place)."""
         path = Path(path)
         path = path if path.is_absolute() else self.path / path
         rel = self._rel(path.absolute())
@@ -436,9 +443,11 @@ class OutputFolder:
             st = os.lstat(path)
         except (OSError, OutputError):
             return False
-        if not stat.S_ISREG(st.st_mode) or st.st_size != entry["size"]:
+        versions = [entry, *([entry["previous"]] if entry.get("previous") else [])]
+        if not stat.S_ISREG(st.st_mode) or st.st_size not in {v["size"] for v in versions}:
             return False
-        return sha256_file(path) == entry["sha256"]
+        digest = sha256_file(path)
+        return any(digest == v["sha256"] and st.st_size == v["size"] for v in versions)
 
     def check_write(self, path: Path) -> None:
         """Refuse to write ``path`` unless it is inside, reached through no link, declared, and
@@ -475,6 +484,10 @@ class OutputFolder:
         previous = self.files.get(rel)
         entry = {"size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
                  "kind": self.kind}
+        if previous is not None and os.path.lexists(path):  # the version still in place
+            current = sha256_file(path)
+            if current is not None:
+                entry["previous"] = {"size": os.lstat(path).st_size, "sha256": current}
 
         def record():
             self.files[rel] = entry
@@ -529,6 +542,13 @@ class OutputFolder:
         if os.path.islink(record):
             raise self._fail(f"{OWNER_FILE} is a symbolic link; choose another --out")
         _atomic_write(record, data.encode())
+
+
+def _version_ok(entry) -> bool:
+    """A record entry (or its ``previous``): ``{"size": int >= 0, "sha256": 64 hex}``."""
+    return (isinstance(entry, dict) and isinstance(entry.get("size"), int)
+            and not isinstance(entry.get("size"), bool) and entry["size"] >= 0
+            and isinstance(entry.get("sha256"), str) and bool(_SHA.fullmatch(entry["sha256"])))
 
 
 def _safe_relative(rel) -> bool:
