@@ -801,3 +801,53 @@ def test_a_kill_between_the_record_and_the_rename_leaves_a_resumable_folder(tmp_
     with pytest.raises(OutputError, match="did not write"):
         OutputFolder(out, "campaign", outputs=("manifest.json",)).open()
     assert (out / "manifest.json").read_bytes() == b"mine"
+
+
+def test_what_a_fresh_eyes_review_found_stays_fixed(tmp_path, capsys):
+    """A FIFO as the ownership record hung the command; digits such as '²' passed isdigit()
+    and crashed int() (--grid, a manifest's chunk number); -1e308:1e308:1e308 overflowed to
+    'more than 100000 values'; a write naming the folder through the link it was given by
+    skipped the policy."""
+    from fuzzysmc._io import OWNER_FILE, OutputFolder, write_text_atomic
+    from fuzzysmc.campaign._store import FORMAT, check_manifest
+    from fuzzysmc.config._sweep import parameter_values
+    from fuzzysmc.errors import InputError
+
+    fifo = tmp_path / "fifo"
+    fifo.mkdir()
+    os.mkfifo(fifo / OWNER_FILE)
+    t0 = time.perf_counter()
+    _bad(capsys, ["simulate", _m1(tmp_path), "--out", fifo], key=None,
+         words=("not a regular file",))
+    assert time.perf_counter() - t0 < 30
+    _bad(capsys, ["basin", _m1(tmp_path), "--out", tmp_path / "b", "--grid", "²x3"],
+         key=None, words=("NxM",))
+    header = {"key": "k", "runs": 2, "seed": 0, "chunk_size": 1, "n_chunks": 2,
+              "controllers": ["adaptive_smc"], "designs": {}, "step": 1e-3, "horizon": 1.0}
+    with pytest.raises(InputError, match="chunk number"):
+        check_manifest({"format": FORMAT, **header, "chunks": {"²": {"rows": 1,
+                                                                       "sha256": "a" * 64}}},
+                       header, "manifest.json")
+    assert parameter_values("-1e308:1e308:1e308", "k") == (-1e308, 0.0, 1e308)
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with OutputFolder(tmp_path / "link", "simulate"):
+        write_text_atomic(tmp_path / "link" / "a.txt", "x")
+    record = json.loads((tmp_path / "real" / OWNER_FILE).read_text())
+    assert "a.txt" in record["files"]
+
+
+def test_processes_compiling_one_kernel_at_once_all_succeed(tmp_path):
+    """Two processes compiling the same key on a cold cache could pair one's library with the
+    other's checksum ("changed right after it was written"): builds are now byte-identical
+    (the source is compiled under its own fixed name) and each process loads the bytes it
+    built."""
+    cfg = _m1(tmp_path)
+    env = dict(os.environ, FUZZYSMC_CACHE=str(tmp_path / "cold"))
+    code = "from fuzzysmc.cli import main; import sys; sys.exit(main(sys.argv[1:]))"
+    procs = [subprocess.Popen([sys.executable, "-c", code, "simulate", str(cfg), "--out",
+                               str(tmp_path / f"o{k}")], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for k in range(3)]
+    for p in procs:
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err

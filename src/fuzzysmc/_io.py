@@ -245,6 +245,7 @@ class OutputFolder:
             raise
         with _ACTIVE_LOCK:
             _ACTIVE[self.path] = self
+            _ACTIVE[self.given.absolute()] = self  # writes may name the folder as it was given
         return self
 
     def _create(self) -> None:
@@ -304,7 +305,9 @@ class OutputFolder:
             if stat.S_ISREG(st.st_mode) and st.st_size <= 4096:
                 with open(lock, "rb") as fh:
                     text = fh.read(4097)
-            ok = stat.S_ISREG(st.st_mode) and (text == b"" or "pid" in json.loads(text))
+            info = json.loads(text) if text else {}
+            ok = stat.S_ISREG(st.st_mode) and isinstance(info, dict) and (
+                not text or isinstance(info.get("pid"), int))
         except (OSError, ValueError, TypeError):
             ok = False
         if not ok:
@@ -355,7 +358,8 @@ class OutputFolder:
         if os.path.islink(record):
             raise self._fail(f"{bad} (a link); choose another --out")
         try:
-            data = read_json(record, what="ownership record", max_bytes=_MAX_RECORD_BYTES)
+            data = read_json(record, what="ownership record", max_bytes=_MAX_RECORD_BYTES,
+                             regular_only=True)
         except InputError as exc:
             raise self._fail(f"{bad} ({exc.detail}); choose another --out") from None
         files = data.get("files")
@@ -394,8 +398,9 @@ class OutputFolder:
 
     def close(self) -> None:
         with _ACTIVE_LOCK:
-            if _ACTIVE.get(self.path) is self:
-                del _ACTIVE[self.path]
+            for key in (self.path, self.given.absolute()):
+                if _ACTIVE.get(key) is self:
+                    del _ACTIVE[key]
         if self._wrote:
             self._created = []
         self._release()
@@ -408,10 +413,13 @@ class OutputFolder:
 
     # -- ownership -------------------------------------------------------------------------
     def _rel(self, path: Path) -> str:
-        try:
-            return Path(path).relative_to(self.path).as_posix()
-        except ValueError:
-            raise self._fail(f"would write {path}, which is outside the folder") from None
+        """``path`` relative to the folder (named as resolved, or as it was given)."""
+        for base in (self.path, self.given.absolute()):
+            try:
+                return Path(path).relative_to(base).as_posix()
+            except ValueError:
+                continue
+        raise self._fail(f"would write {path}, which is outside the folder")
 
     def _declared(self, rel: str) -> bool:
         return any(fnmatch.fnmatchcase(rel, pat) for pat in self.outputs)
@@ -478,7 +486,7 @@ class OutputFolder:
     def write(self, path: Path, data: bytes) -> None:
         """Write ``data`` to ``path`` (inside) atomically, recorded with its checksum before
         it is renamed into place."""
-        path = Path(path).absolute()
+        path = self.path / self._rel(Path(path).absolute())  # through the resolved folder
         self.check_write(path)
         rel = self._rel(path)
         previous = self.files.get(rel)

@@ -70,7 +70,8 @@ def untag_floats(obj):
     return obj
 
 
-def read_bounded(path, *, max_bytes: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
+def read_bounded(path, *, max_bytes: int = MAX_FILE_BYTES, what: str = "file",
+                 regular_only: bool = False) -> bytes:
     """The bytes of ``path``, refused when it is larger than ``max_bytes`` (read at most
     ``max_bytes + 1`` bytes, so ``/dev/zero`` or a FIFO cannot make it read without end).
 
@@ -79,8 +80,19 @@ def read_bounded(path, *, max_bytes: int = MAX_FILE_BYTES, what: str = "file") -
     InputError
         Naming the file: unreadable, a folder, or too large.
     """
+    import os
+    import stat
+
     from .errors import InputError
 
+    if regular_only:  # a state file fuzzysmc wrote: a FIFO or a device would block or stream
+        try:
+            st = os.lstat(path)
+        except OSError as exc:
+            raise InputError(f"cannot read the {what} ({exc.strerror or exc})",
+                             file=str(path)) from None
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(f"the {what} is not a regular file", file=str(path))
     try:
         with open(path, "rb") as fh:
             data = fh.read(max_bytes + 1)
@@ -108,7 +120,7 @@ def depth(obj) -> int:
 
 
 def read_json(path, *, what: str = "JSON file", max_bytes: int = MAX_FILE_BYTES,
-              max_depth: int = MAX_DEPTH, expect: type = dict):
+              max_depth: int = MAX_DEPTH, expect: type = dict, regular_only: bool = False):
     """Parse a JSON file fuzzysmc reads back, bounded in size and depth.
 
     Raises
@@ -119,7 +131,7 @@ def read_json(path, *, what: str = "JSON file", max_bytes: int = MAX_FILE_BYTES,
     """
     from .errors import InputError
 
-    data = read_bounded(path, max_bytes=max_bytes, what=what)
+    data = read_bounded(path, max_bytes=max_bytes, what=what, regular_only=regular_only)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:

@@ -760,10 +760,12 @@ def _basin_options(cfg, args):
     if args.plane is not None:
         changes["plane"] = tuple(p.strip() for p in args.plane.split(","))
     if args.grid is not None:
-        parts = args.grid.lower().split("x")
-        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-            raise InputError(f"expected NxM, e.g. 101x101, got {args.grid!r}", name="grid")
-        changes["grid"] = tuple(int(p) for p in parts)
+        import re
+
+        match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", args.grid, re.ASCII)
+        if match is None:
+            raise InputError(f"expected NxM, e.g. 101x101, got {args.grid[:40]!r}", name="grid")
+        changes["grid"] = (int(match.group(1)), int(match.group(2)))
     if args.controllers is not None:
         changes["controllers"] = tuple(c.strip() for c in args.controllers.split(",") if c)
     try:

@@ -79,7 +79,8 @@ def check_manifest(manifest, header: dict, path: Path) -> dict:
         for k, v in table.items():
             sha = v.get("sha256") if entry == "chunks" and isinstance(v, dict) else v
             rows = v.get("rows") if entry == "chunks" and isinstance(v, dict) else 0
-            if not (k.isdigit() and int(k) < header["n_chunks"] and isinstance(sha, str)
+            if not (k.isascii() and k.isdigit() and int(k) < header["n_chunks"]
+                    and isinstance(sha, str)
                     and _SHA.fullmatch(sha) and isinstance(rows, int)):
                 raise bad(f"{entry}.{k[:20]}", "expected a chunk number of this campaign with "
                           "its SHA-256" + (" and rows" if entry == "chunks" else ""))
@@ -171,14 +172,14 @@ class CampaignStore:
 
     def read_manifest(self) -> dict:
         """The manifest as JSON (bounded; its fields are checked by :func:`check_manifest`)."""
-        return read_json(self.manifest_path, what="campaign manifest")
+        return read_json(self.manifest_path, what="campaign manifest", regular_only=True)
 
     def read_plan(self) -> dict:
         path = self.root / "plan.json"
         if not self.folder.owns(path):
             raise InputError("not the plan fuzzysmc wrote for this campaign (missing, or "
                              "changed since): choose another --out", file=str(path))
-        return untag_floats(read_json(path, what="campaign plan"))
+        return untag_floats(read_json(path, what="campaign plan", regular_only=True))
 
     def check_plan(self, plan: dict) -> None:
         """The stored plan must be the one this config gives today (``plan``, redesigned): a

@@ -35,7 +35,9 @@ def parameter_values(value: Any, key: str) -> tuple[float, ...]:
         if not step > 0 or not hi >= lo:
             raise ConfigError(f"expected lo:step:hi with step > 0 and hi >= lo, got {value!r}",
                               key=key)
-        span = (hi - lo) / step  # may overflow to inf: refused below, never converted
+        span = (hi - lo) / step
+        if not math.isfinite(span):  # hi - lo overflowed: the exact quotient
+            span = float((Fraction(hi) - Fraction(lo)) / Fraction(step))
         if not math.isfinite(span) or span + 1 > MAX_POINTS:
             raise ConfigError(f"{value!r} has more than {MAX_POINTS} values (the limit of a "
                               "sweep)", key=key)

@@ -95,43 +95,42 @@ def require_compiler() -> tuple[str, str]:
 _TRIVIAL = "int fz_trivial(void) { return 0; }\n"
 
 
-def _run_compiler(compiler: str, source: str, folder: Path, what: str) -> Path:
-    """Compile ``source`` to a temporary library in ``folder``; returns its path."""
-    tmp_c = tmp_so = None
+def _run_compiler(compiler: str, source: str, folder: Path, what: str, name: str) -> bytes:
+    """Compile ``source`` in a private temporary folder of ``folder`` as ``name``.c; returns
+    the library's bytes. The same source always has the same file name (``fz_<key>``), so two
+    processes build byte-identical libraries (the name enters the symbol table)."""
+    work = None
     try:
-        fd, tmp_c = tempfile.mkstemp(dir=folder, prefix=".src-", suffix=".c")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        fd, tmp_so = tempfile.mkstemp(dir=folder, prefix=".lib-", suffix=".so")
-        os.close(fd)
+        work = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
+        src, lib = work / f"{name}.c", work / f"{name}.so"
+        src.write_text(source)
         try:
-            proc = subprocess.run([compiler, *FLAGS, "-o", tmp_so, tmp_c, "-lm"],
-                                  capture_output=True, text=True, timeout=600)
+            proc = subprocess.run([compiler, *FLAGS, "-o", str(lib), str(src), "-lm"],
+                                  capture_output=True, text=True, timeout=600, cwd=work)
         except (OSError, subprocess.SubprocessError) as exc:
             raise MachineError(f"the C compiler {compiler} could not be run ({exc}); set CC "
                                "to a working compiler (gcc or clang)") from None
         if proc.returncode != 0:
             err = proc.stderr.strip().splitlines()
             raise _CompileFailedError(err[0] if err else f"exit code {proc.returncode}")
-        done, tmp_so = Path(tmp_so), None
-        return done
+        return lib.read_bytes()
     except MachineError:  # an OSError too: already says what to do
         raise
     except OSError as exc:
         raise MachineError(f"cannot compile the {what} in {folder} ({exc.strerror or exc}); "
                            "free some space or set FUZZYSMC_CACHE to another folder") from None
     finally:
-        for tmp in (tmp_c, tmp_so):
-            if tmp is not None and os.path.exists(tmp):
-                os.unlink(tmp)
+        if work is not None:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 class _CompileFailedError(Exception):
     pass
 
 
-def _compile(compiler: str, source: str, target: Path, what: str) -> str:
-    """Compile ``source`` into ``target`` (atomically); returns the library's SHA-256.
+def _compile(compiler: str, source: str, target: Path, what: str) -> bytes:
+    """Compile ``source`` and store it as ``target`` with its SHA-256 beside it (both
+    atomically); returns the library's bytes (this process loads exactly those).
 
     Raises
     ------
@@ -141,29 +140,33 @@ def _compile(compiler: str, source: str, target: Path, what: str) -> str:
         The compiler rejects the generated code only (a bug of fuzzysmc).
     """
     try:
-        tmp_so = _run_compiler(compiler, source, target.parent, what)
+        data = _run_compiler(compiler, source, target.parent, what, target.stem)
     except _CompileFailedError as exc:
         try:
-            _run_compiler(compiler, _TRIVIAL, target.parent, "test program").unlink()
+            _run_compiler(compiler, _TRIVIAL, target.parent, "test program", "fz_trivial")
         except _CompileFailedError as trivial:
             raise MachineError(f"the C compiler {compiler} fails even on a one-line program "
                                f"({trivial}); set CC to a working compiler (gcc or clang)"
                                ) from None
         raise SimulationError(f"the C compiler rejected the generated {what} (a bug: please "
                               f"report it): {exc}") from None
+    tmp = None
     try:
-        digest = hashlib.sha256(tmp_so.read_bytes()).hexdigest()
-        os.chmod(tmp_so, 0o700)
-        os.replace(tmp_so, target)
-        _write_digest(target, digest)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".lib-", suffix=".so")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o700)
+        _write_digest(target, hashlib.sha256(data).hexdigest())
+        os.replace(tmp, target)
+        tmp = None
     except OSError as exc:
         raise MachineError(f"cannot store the compiled {what} in {target.parent} "
                            f"({exc.strerror or exc}); free some space or set FUZZYSMC_CACHE "
                            "to another folder") from None
     finally:
-        if tmp_so.exists():
-            tmp_so.unlink()
-    return digest
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return data
 
 
 def _digest_path(target: Path) -> Path:
@@ -177,21 +180,29 @@ def _write_digest(target: Path, digest: str) -> None:
     os.replace(tmp, _digest_path(target))
 
 
-def _verified_copy(target: Path) -> Path | None:
-    """A private copy of the cached library whose bytes have the recorded SHA-256, or None
-    (missing, truncated, replaced, no record): loading the copy means loading exactly the
-    bytes that were checked, whatever happens to the cache file meanwhile."""
+def _verified_bytes(target: Path) -> bytes | None:
+    """The cached library's bytes when they have the recorded SHA-256, else None (missing,
+    truncated, replaced, no record)."""
     try:
         recorded = _digest_path(target).read_text()[:65].strip()
         data = target.read_bytes()
     except (OSError, UnicodeDecodeError):
         return None
-    if hashlib.sha256(data).hexdigest() != recorded:
-        return None
-    folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".load-"))  # 0700, ours
-    copy = folder / target.name
-    copy.write_bytes(data)
-    os.chmod(copy, 0o700)
+    return data if hashlib.sha256(data).hexdigest() == recorded else None
+
+
+def _private_copy(target: Path, data: bytes) -> Path:
+    """``data`` in a private 0700 folder of the cache: loading it loads exactly the bytes that
+    were checked, whatever happens to the cache file meanwhile."""
+    try:
+        folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".load-"))
+        copy = folder / target.name
+        copy.write_bytes(data)
+        os.chmod(copy, 0o700)
+    except OSError as exc:
+        raise MachineError(f"cannot load the compiled kernel from {target.parent} "
+                           f"({exc.strerror or exc}); free some space or set FUZZYSMC_CACHE "
+                           "to another folder") from None
     return copy
 
 
@@ -221,20 +232,16 @@ def load_library(source: str, *, what: str = "closed loop", cdef: str | None = N
         if lib is not None:
             return lib
         target = cache_dir("c") / f"fz_{key}.so"
-        copy = _verified_copy(target)
-        if copy is None:
+        data = _verified_bytes(target)
+        if data is None:
             if target.exists():
                 log.info("the cached %s does not match its recorded SHA-256 (truncated or "
                          "replaced): compiling it again", target.name)
             t0 = time.perf_counter()
             log.info("compiling the %s (C, %d lines) ...", what, source.count("\n"))
-            _compile(path, source, target, what)
+            data = _compile(path, source, target, what)  # loaded from the bytes just built
             log.info("compiled in %.2f s: %s", time.perf_counter() - t0, target.name)
-            copy = _verified_copy(target)
-            if copy is None:
-                raise MachineError(f"the compiled {what} in {target.parent} changed right "
-                                   "after it was written; set FUZZYSMC_CACHE to a folder only "
-                                   "you can write")
+        copy = _private_copy(target, data)
         lib = _dlopen(cdef, copy)
         _LOADED[key] = lib
         return lib
