@@ -36,8 +36,9 @@ def parameter_values(value: Any, key: str) -> tuple[float, ...]:
             raise ConfigError(f"expected lo:step:hi with step > 0 and hi >= lo, got {value!r}",
                               key=key)
         span = (hi - lo) / step
-        if not math.isfinite(span):  # hi - lo overflowed: the exact quotient
-            span = float((Fraction(hi) - Fraction(lo)) / Fraction(step))
+        if not math.isfinite(span):  # hi - lo overflowed: compare the exact quotient
+            exact = (Fraction(hi) - Fraction(lo)) / Fraction(step)
+            span = float(exact) if exact + 1 <= MAX_POINTS else math.inf
         if not math.isfinite(span) or span + 1 > MAX_POINTS:
             raise ConfigError(f"{value!r} has more than {MAX_POINTS} values (the limit of a "
                               "sweep)", key=key)
