@@ -487,6 +487,7 @@ def test_campaign_without_a_compiler_leaves_nothing(tmp_path, campaign_dir):
 _TIMED = """
 import resource, signal, sys
 from fuzzysmc.cli import main
+import fuzzysmc.campaign, fuzzysmc.config, fuzzysmc.design  # imports (lazy now) not timed
 resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))  # a runaway allocation fails
 signal.alarm(5)  # default action: the process ends when main() takes longer than 5 s
 sys.exit(main(sys.argv[1:]))
