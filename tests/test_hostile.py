@@ -16,9 +16,9 @@ import time
 import numpy as np
 import pytest
 
-from conftest import PAPER_TOML, ROOT
 import fuzzysmc.config  # noqa: F401 - imported here, so the timed calls time the work only
 import fuzzysmc.sim  # noqa: F401
+from conftest import PAPER_TOML, ROOT
 from fuzzysmc.cli import main
 
 EQ_TOML = ROOT / "examples" / "cart_pendulum_equations.toml"
