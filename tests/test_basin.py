@@ -142,3 +142,27 @@ def test_design_json_carries_roa_for_the_model_with_the_modelling_error(capsys):
     assert roa["certified"] and roa["holds_for"] == "model"
     err = roa["description"]["modelling_error"]
     assert "not a proof" in err["kind"] and err["max_relative"] > 0
+
+
+def test_basin_refuses_controllers_it_cannot_run(tmp_path, capsys, monkeypatch):
+    """An uncertified design is refused as every command refuses one (exit 1); a baseline that
+    could not be designed is named (exit 2). Both paths were untested and broke: the first
+    imported a name the sim package did not export, the second handed the failure on."""
+    from fuzzysmc.analysis import _compare
+    from fuzzysmc.errors import DesignError
+
+    bad = tmp_path / "unstabilisable.toml"
+    bad.write_text(OWN.format(n=5, extra="").replace("A = [[0, 1], [2, -1]]",
+                                                     "A = [[1, 0], [0, 1]]")
+                   .replace("A = [[0, 1], [3, -1]]", "A = [[1, 0], [0, 1]]"))
+    assert main(["basin", str(bad), "--out", str(tmp_path / "u")]) == 1
+    assert "refused" in capsys.readouterr().err and not (tmp_path / "u").exists()
+
+    def no_riccati(*args, **kwargs):
+        raise DesignError("LQR: Riccati equation has no stabilising solution (test)")
+
+    monkeypatch.setattr(_compare, "lqr_gain", no_riccati)
+    code = main(["basin", str(_own(tmp_path)), "--out", str(tmp_path / "l"),
+                 "--controllers", "lqr"])
+    err = capsys.readouterr().err
+    assert code == 2 and "lqr could not be designed" in err and len(err.splitlines()) == 1

@@ -747,7 +747,7 @@ def test_a_full_disk_is_an_environment_error_and_leaves_nothing_half_written(
     record = out / ".fuzzysmc-owned.json"
     if record.exists():
         assert "trajectory.npz" not in json.loads(record.read_text())["files"]
-    assert not [p for p in out.glob(".fuzzysmc-tmp-*")] if out.exists() else True
+    assert not list(out.glob(".fuzzysmc-tmp-*"))  # glob of a missing folder is empty too
 
 
 def test_a_folder_replaced_while_the_command_runs_gets_nothing_more(tmp_path):

@@ -56,23 +56,4 @@ def __dir__():
 
 __version__ = "0.2.0"
 
-__all__ = [
-    # models
-    "TSModel", "make_membership", "EquationPlant", "CartPendulum", "TSPlant", "linearize",
-    "sdc_model", "sector_model",
-    # design
-    "DesignOptions", "DesignResult", "design_surface", "design_corrected", "design_paper",
-    "recertify",
-    # control and simulation
-    "ControllerOptions", "SimulationOptions", "SimulationResult", "Disturbance",
-    "smc_controller", "feedback_controller", "simulate",
-    # studies
-    "CompareOptions", "run_comparison", "run_report", "run_campaign",
-    # deployment
-    "controller_c",
-    # configuration
-    "Config", "load_config",
-    # errors
-    "FuzzySMCError", "InputError", "ConfigError", "DimensionError", "UncertifiedDesignError",
-    "__version__",
-]
+__all__ = [*_SOURCES, "__version__"]

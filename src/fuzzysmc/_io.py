@@ -323,6 +323,12 @@ class OutputFolder:
             return False
         return stat.S_ISDIR(st.st_mode) and (st.st_dev, st.st_ino) == self._identity
 
+    def _check_same_folder(self) -> None:
+        """Refuse to write once the opened folder has been moved away or replaced."""
+        if self._identity is not None and not self._same_folder():
+            raise self._fail("the folder was moved or replaced while the command ran; "
+                             "nothing more is written")
+
     def _release(self) -> None:
         if self._lock_fd is not None:
             if self._same_folder():  # never the lock file of another folder
@@ -435,11 +441,12 @@ class OutputFolder:
                                  "none inside its output folder: remove it or choose another "
                                  "--out")
 
-    def owns(self, path: str | os.PathLike) -> bool:
+    def owns(self, path: str | os.PathLike, *, sha256: str | None = None) -> bool:
         """Whether ``path`` (absolute, or relative to the folder) is a regular file fuzzysmc
         wrote here and that still has the size and SHA-256 the record holds: the version
         written last, or the one before it (the record is updated before the rename, so a
-        process killed between the two leaves the previous version in place)."""
+        process killed between the two leaves the previous version in place). ``sha256``:
+        and it is that version (one hash of the file answers both)."""
         path = Path(path)
         path = path if path.is_absolute() else self.path / path
         rel = self._rel(path.absolute())
@@ -455,15 +462,15 @@ class OutputFolder:
         if not stat.S_ISREG(st.st_mode) or st.st_size not in {v["size"] for v in versions}:
             return False
         digest = sha256_file(path)
+        if sha256 is not None and digest != sha256:
+            return False
         return any(digest == v["sha256"] and st.st_size == v["size"] for v in versions)
 
     def check_write(self, path: Path) -> None:
         """Refuse to write ``path`` unless it is inside, reached through no link, declared, and
         new or fuzzysmc's own unchanged file."""
         rel = self._rel(path)
-        if self._identity is not None and not self._same_folder():
-            raise self._fail("the folder was moved or replaced while the command ran; "
-                             "nothing more is written")
+        self._check_same_folder()
         if rel in (OWNER_FILE, LOCK_FILE) or Path(rel).name.startswith(TMP_PREFIX):
             raise self._fail(f"{rel} is a name fuzzysmc keeps for itself")
         if self.outputs and not self._declared(rel):
@@ -517,9 +524,7 @@ class OutputFolder:
     def makedirs(self, sub: str) -> Path:
         """Create the sub-folder ``sub`` (fuzzysmc's own, reached through no link)."""
         target = self.path / sub
-        if self._identity is not None and not self._same_folder():
-            raise self._fail("the folder was moved or replaced while the command ran; "
-                             "nothing more is written")
+        self._check_same_folder()
         self._no_link_below(target)
         if target.exists() and not target.is_dir():
             raise self._fail(f"{sub} is a file, not a folder")

@@ -786,6 +786,7 @@ def _cmd_basin(args) -> int:
     from .campaign import run_basin
     from .config import load_config
     from .design import DesignResult
+    from .sim import ControllerSpec, require_certified
 
     cfg = load_config(args.config)
     g = _basin_options(cfg, args)
@@ -797,10 +798,11 @@ def _cmd_basin(args) -> int:
     specs, designs, _ = build_controllers(cfg, opts, only_listed=True,
                                           allow_uncertified=args.allow_uncertified)
     for name, spec in specs.items():
-        if isinstance(spec, DesignResult) or not hasattr(spec, "options"):
-            from .sim import require_certified
-
+        if isinstance(spec, DesignResult):  # not certified, and not allowed
             require_certified(spec, what=f"design of controller {name!r}")
+        elif not isinstance(spec, ControllerSpec):  # a baseline that could not be designed
+            raise InputError(f"{name} could not be designed: {spec.message}",
+                             name="controllers")
     sets = certified_sets(cfg, designs, specs, opts)
     summary = run_basin(cfg, Path(args.out), controllers=specs, sets=sets, guarantee=g,
                         threads=args.threads, scheduler=args.scheduler, workers=args.workers,

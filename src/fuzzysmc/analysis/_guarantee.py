@@ -21,15 +21,11 @@ from ..guarantee import (
 __all__ = ["smc_set", "certified_sets"]
 
 
-def _bound(cfg) -> tuple[float | None, str]:
-    return cfg.disturbance_bound()
-
-
 def smc_set(cfg, design, controller=None) -> RegionOfAttraction:
     """The certified set of the adaptive SMC (21)-(22) of ``cfg`` on ``design``'s surface
     (``controller``: other options than the config's, e.g. the fixed-gain baseline's)."""
     controller = controller or cfg.controller
-    D, source = _bound(cfg)
+    D, source = cfg.disturbance_bound()
     holds = cfg.holds_for
     if D is None:
         return no_roa(source, holds_for=holds)

@@ -540,8 +540,7 @@ def _roa_section(doc, res) -> None:
         return
     names = res["model"]["states"]
     units = res["model"]["state_units"] or [""] * len(names)
-    doc.para(f"Proved (not sampled), for the {'plant' if roa['holds_for'] == 'plant' else 'T-S model only'}: "
-             f"{roa['statement']}. {roa['reason'].capitalize()}.")
+    doc.para(f"Proved (not sampled): {roa['statement']}. {roa['reason'].capitalize()}.")
     doc.table(["state", "largest certified |x_i(0)| (others 0)"],
               [[f"{n} ({u})" if u else n, _fmt(v, 4)]
                for n, u, v in zip(names, units, roa["axis_max"], strict=True)])

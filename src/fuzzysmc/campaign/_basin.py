@@ -15,9 +15,7 @@ region is a counterexample, and would be a bug of the proof.
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
-import json
 import math
 import os
 import time
@@ -28,7 +26,10 @@ from dataclasses import replace
 import numpy as np
 
 from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..guarantee import disturbance_bound_of
+from ..sim import require_compiler, run
 from ._runner import CampaignProgress, check_executor, dask_client
+from ._spec import spec_digest
 from ._worker import CampaignPlan, ControllerDef, prepared
 
 __all__ = ["BASIN_FILES", "OUTCOMES", "basin_plane", "basin_map", "run_basin", "slice_ellipse",
@@ -85,13 +86,6 @@ def slice_ellipse(P: np.ndarray, c: float, plane, others: np.ndarray):
     return centre, Q, q, area
 
 
-def _disturbance_size(dist) -> float | None:
-    """The largest |d_l| the runs' disturbance can take (None with noise)."""
-    from ..guarantee import disturbance_bound_of
-
-    return disturbance_bound_of(dist)
-
-
 def _covered(roa, cfg, D_run) -> tuple[bool, str]:
     """Whether the basin's runs are what the certified set speaks of: the plant it holds for,
     and a disturbance within its assumption (a counterexample only counts then)."""
@@ -105,11 +99,6 @@ def _covered(roa, cfg, D_run) -> tuple[bool, str]:
     return True, ""
 
 
-def _plan_key(plan_dict: dict) -> str:
-    text = json.dumps(plan_dict, sort_keys=True, default=str)
-    return "basin-" + hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def basin_cells(plan: CampaignPlan, name: str, x0s: np.ndarray, umax: float,
                 success_norm: float) -> dict:
     """Run the cells ``x0s`` (K, n) of controller ``name``; outcome codes and flags."""
@@ -120,7 +109,7 @@ def basin_cells(plan: CampaignPlan, name: str, x0s: np.ndarray, umax: float,
     final = np.zeros(len(x0s))
     steps = 0
     for k, x0 in enumerate(x0s):
-        res = run_one(loop, x0)
+        res = run(loop, x0=np.ascontiguousarray(x0, dtype=float))
         steps += int(res.info["steps"])
         m = res.metrics
         final[k] = m["final_state_norm"]
@@ -134,12 +123,6 @@ def basin_cells(plan: CampaignPlan, name: str, x0s: np.ndarray, umax: float,
         else:
             code[k] = OUTCOMES.index("not_converged")
     return {"code": code, "saturated": saturated, "final": final, "steps": steps}
-
-
-def run_one(loop, x0):
-    from ..sim import run
-
-    return run(loop, x0=np.ascontiguousarray(x0, dtype=float))
 
 
 def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
@@ -174,7 +157,7 @@ def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
     defs = tuple(ControllerDef.from_spec(name, spec) for name, spec in controllers.items())
     draft = CampaignPlan("", cfg.raw, cfg.path, defs, replace(sim, x0=tuple(others)),
                          cfg.rebuild)
-    plan = replace(draft, key=_plan_key(draft.to_dict()))
+    plan = replace(draft, key="basin-" + spec_digest(draft.to_dict()))
     cell_area = float(np.ptp(axes[0]) / max(len(axes[0]) - 1, 1)
                       * np.ptp(axes[1]) / max(len(axes[1]) - 1, 1))
     total = len(controllers) * len(x0s)
@@ -228,7 +211,7 @@ def basin_map(cfg, *, controllers: dict, sets: dict, guarantee=None,
     plant_kind = ("the config's plant" if cfg.plant is not None
                   else "the T-S model (a matrices-only model is its own plant)")
     dist = cfg.disturbance
-    D_run = _disturbance_size(dist)
+    D_run = disturbance_bound_of(dist)
     out["simulated"] = {"plant": plant_kind, "disturbance": dist.label,
                         "disturbance_bound_of_the_runs": D_run}
     for name in controllers:
@@ -268,8 +251,6 @@ def run_basin(cfg, out, *, controllers: dict, sets: dict, guarantee=None,
               workers: int | None = None, progress=None, force: bool = False) -> dict:
     """:func:`basin_map` into ``out`` (basin.json, basin.csv, basin.png/svg)."""
     threads = check_executor(scheduler, workers, threads=threads)["threads"]
-    from ..sim import require_compiler
-
     require_compiler()
     with OutputFolder(out, "basin", force=force, outputs=BASIN_FILES) as folder:
         with dask_client(scheduler, workers) as client:

@@ -20,6 +20,7 @@ bounded in size and depth, and checked field by field (:func:`check_manifest`).
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 from pathlib import Path
@@ -212,7 +213,7 @@ class CampaignStore:
         for key, sha in sorted(known.items()):
             k = int(key)
             path = self.chunk_path(k)
-            if not self.folder.owns(path) or _sha(path) != sha:
+            if not self.folder.owns(path, sha256=sha):  # the record's and the manifest's
                 continue
             try:
                 rows = pq.ParquetFile(path).metadata.num_rows
@@ -256,11 +257,5 @@ class CampaignStore:
         return pa.concat_tables([pq.read_table(p) for p in paths])
 
 
-def _sha(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _canonical(obj) -> str:
-    import json
-
     return json.dumps(obj, sort_keys=True, default=str)

@@ -1,7 +1,13 @@
 """Design layer: LMI surface designs (Theorem 1 as printed, corrected) and their certificates."""
 
 from ._baselines import PDCDesign, design_pdc, identical_b_model, lqr_gain
-from ._certificate import certify_corrected, certify_paper, for_model, recertify
+from ._certificate import (
+    certify_corrected,
+    certify_paper,
+    for_model,
+    model_mismatch,
+    recertify,
+)
 from ._feasibility import FeasibilityProblem, FeasibilityResult
 from ._lmi import cross_check, design_corrected, design_paper, design_surface
 from ._rank import RankProof, prove_full_rank
@@ -27,6 +33,7 @@ __all__ = [
     "certify_paper",
     "recertify",
     "for_model",
+    "model_mismatch",
     "prove_full_rank",
     "RankProof",
     "RELAXATIONS",

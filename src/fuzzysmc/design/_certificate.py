@@ -365,18 +365,25 @@ def for_model(res: DesignResult, A: np.ndarray, B: np.ndarray, *,
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
-    r, n, m = B.shape
+    why = model_mismatch(res, A, B)
+    if why:
+        raise InputError(f"not this model's design: {why}", file=source, name="model")
+    return recertify(replace(res, A=A.copy(), B=B.copy()))
+
+
+def model_mismatch(res: DesignResult, A: np.ndarray, B: np.ndarray) -> str:
+    """Why ``res`` is not a design of the model (A, B): other shapes, or matrices that differ
+    beyond rounding (1e-12 of the model's largest entry); empty when it is."""
     if res.A.shape != A.shape or res.B.shape != B.shape:
         rd, nd, md = res.B.shape if res.B.ndim == 3 else (res.A.shape[0], res.A.shape[-1], "?")
-        raise InputError(f"not this model's design: it was made for r = {rd} rules, n = {nd} "
-                         f"states, m = {md} inputs; the config's model has r = {r}, n = {n}, "
-                         f"m = {m}", file=source, name="model")
+        r, n, m = B.shape
+        return (f"it was made for r = {rd} rules, n = {nd} states, m = {md} inputs; the "
+                f"model has r = {r}, n = {n}, m = {m}")
     scale = max(1.0, float(np.max(np.abs(A))), float(np.max(np.abs(B))))
     for name, stored, here in (("A", res.A, A), ("B", res.B, B)):
         diff = np.abs(stored - here)
         if not np.max(diff) <= 1e-12 * scale:
             i, j, k = np.unravel_index(int(np.argmax(diff)), diff.shape)
-            raise InputError(f"not this model's design: its {name}_{i + 1}[{j + 1},{k + 1}] = "
-                             f"{stored[i, j, k]:.12g}, the config's model has {here[i, j, k]:.12g} "
-                             "(design it for this model)", file=source, name="model")
-    return recertify(replace(res, A=A.copy(), B=B.copy()))
+            return (f"its {name}_{i + 1}[{j + 1},{k + 1}] = {stored[i, j, k]:.12g}, the "
+                    f"model has {here[i, j, k]:.12g} (design it for this model)")
+    return ""

@@ -15,13 +15,21 @@ __all__ = ["grade_bounds", "grade_rate_bounds", "CELLS"]
 CELLS = {1: 512, 2: 48, 3: 12}
 
 
+def _premise_box(model: TSModel) -> dict | None:
+    """{state: (lo, hi)} of the region when every premise is a state bounded by it (one to
+    three premises), else None: the grades can then be bounded."""
+    box = {k: (lo, hi) for k, lo, hi in model.region}
+    if model.premise_map is not None or not 1 <= model.p <= 3 or any(
+            k not in box for k in model.premises):
+        return None
+    return box
+
+
 def _cell_weights(model: TSModel, cells: int | None):
     """Proved bounds (w_lo, w_hi), shape (cells^p, r), of the rule weights w_i = prod_j M_ij
     on each cell of the premise box, or None (see :func:`grade_bounds`)."""
-    if model.premise_map is not None or not model.region or not 1 <= model.p <= 3:
-        return None
-    box = {k: (lo, hi) for k, lo, hi in model.region}
-    if any(k not in box for k in model.premises):
+    box = _premise_box(model)
+    if box is None:
         return None
     n_cells = cells or CELLS[model.p]
     edges = [np.linspace(*box[k], n_cells + 1) for k in model.premises]
@@ -84,9 +92,8 @@ def grade_rate_bounds(model: TSModel, *, cells: int | None = None):
     ndarray, shape (p,), or None
         None where :func:`grade_bounds` gives none, or when W can vanish on the region.
     """
-    box = {k: (lo, hi) for k, lo, hi in model.region}
-    if model.premise_map is not None or not 1 <= model.p <= 3 or any(
-            k not in box for k in model.premises):
+    box = _premise_box(model)
+    if box is None:
         return None
     slopes = np.array([[model.grades[i][k].slope(*box[model.premises[k]])
                         for k in range(model.p)] for i in range(model.r)])

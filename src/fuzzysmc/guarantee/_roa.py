@@ -132,11 +132,10 @@ def region_level(P: np.ndarray, region, names=()) -> tuple[float, str]:
 
 
 def _shape(P: np.ndarray, c: float) -> tuple[tuple, tuple]:
+    """(semi-axes, largest |x_k| on each axis alone) of {x^T P x <= c}."""
     w = np.linalg.eigvalsh((P + P.T) / 2)
     semi = tuple(sorted((float(np.sqrt(c / v)) for v in w), reverse=True))
-    X = np.linalg.inv(P)
     axis = tuple(float(np.sqrt(c / P[k, k])) for k in range(P.shape[0]))
-    del X
     return semi, axis
 
 
@@ -313,8 +312,7 @@ def _largest_c0(k: _SMCConstants, c_max: float, umax: float) -> dict | None:
     best = _smc_check(k, lo, c_max, umax)
     if best is None:
         return None
-    top = _smc_check(k, hi, c_max, umax)
-    if top is not None:
+    if (top := _smc_check(k, hi, c_max, umax)) is not None:
         return top
     for _ in range(80):
         mid = math.sqrt(lo * hi)

@@ -2,7 +2,15 @@
 
 from ._cbuild import NoCompilerError, require_compiler
 from ._disturbance import PRESETS, Disturbance, preset_disturbance, preset_sinusoids
-from ._engine import ControllerSpec, feedback_controller, prepare, run, simulate, smc_controller
+from ._engine import (
+    ControllerSpec,
+    feedback_controller,
+    prepare,
+    require_certified,
+    run,
+    simulate,
+    smc_controller,
+)
 from ._options import SimulationOptions
 from ._result import TRAJECTORY_FILES, SimulationResult
 
@@ -20,6 +28,7 @@ __all__ = [
     "SimulationOptions",
     "SimulationResult",
     "require_compiler",
+    "require_certified",
     "TRAJECTORY_FILES",
     "NoCompilerError",
 ]

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..control._options import ControllerOptions
 from ..control._surface import require_premise_rates
+from ..design import model_mismatch
 from ..design._relaxations import get_relaxation
 from ..design._result import DesignResult
 from ..design._shape import shape_constraints
@@ -112,13 +113,9 @@ def smc_controller(model: TSModel, design: DesignResult, options: ControllerOpti
     if design.G.shape != (model.n, model.n):
         raise DimensionError(
             f"surface matrices are {design.G.shape}, the model has n = {model.n}", name="design")
-    scale = max(1.0, float(np.max(np.abs(model.A))), float(np.max(np.abs(model.B))))
-    if design.A.shape != model.A.shape or design.B.shape != model.B.shape \
-            or not np.max(np.abs(design.A - model.A)) <= 1e-12 * scale \
-            or not np.max(np.abs(design.B - model.B)) <= 1e-12 * scale:
-        raise InputError("not this model's design: it was made for other A_i, B_i (shapes "
-                         f"{design.A.shape}, {design.B.shape}; the model's {model.A.shape}, "
-                         f"{model.B.shape}): design it for this model", name="design")
+    why = model_mismatch(design, model.A, model.B)
+    if why:
+        raise InputError(f"not this model's design: {why}", name="design")
     _check_shape_region(model, design)
     return ControllerSpec("smc", model, design.G, design.W, np.zeros((model.r, model.m, model.n)),
                           options, label or f"adaptive SMC ({design.method} surface)",
