@@ -194,7 +194,8 @@ def _run(args) -> int:
     try:
         return _COMMANDS[args.command](args)
     except UncertifiedDesignError as exc:  # a verdict, not bad input
-        print(f"fuzzysmc: {exc}", file=sys.stderr)
+        flag = _FLAGS.get(exc.argument, exc.argument)
+        print(f"fuzzysmc: {str(exc).replace(f'{exc.argument}=True', flag)}", file=sys.stderr)
         return 1
     except InputError as exc:
         print(f"fuzzysmc: error: {_input_error_text(exc, args)}", file=sys.stderr)
@@ -785,8 +786,8 @@ def _cmd_basin(args) -> int:
     from .analysis import CONTROLLERS, build_controllers, certified_sets
     from .campaign import run_basin
     from .config import load_config
-    from .design import DesignResult
-    from .sim import ControllerSpec, require_certified
+    from .design import DesignResult, require_certified
+    from .sim import ControllerSpec
 
     cfg = load_config(args.config)
     g = _basin_options(cfg, args)

@@ -161,8 +161,13 @@ class UncertifiedDesignError(FuzzySMCError, RuntimeError):
     """A design that is not certified was given where a certified one is required.
 
     Raised by :func:`fuzzysmc.sim.smc_controller` (and the commands built on it) unless
-    ``allow_uncertified=True``; the CLI exits with code 1 and the one-line reason.
+    ``allow_uncertified=True``; the CLI exits with code 1 and the one-line reason, with the
+    argument that lets it through (:attr:`argument`) named as its flag.
     """
+
+    def __init__(self, message: str, *, argument: str = "allow_uncertified"):
+        self.argument = argument
+        super().__init__(message)
 
 
 class OutputError(FuzzySMCError, ValueError):

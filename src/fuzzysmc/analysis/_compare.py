@@ -27,12 +27,11 @@ import numpy as np
 
 from .._io import write_json_atomic, write_text_atomic
 from .._options import check_fields, documented, option
-from ..design import design_corrected
+from ..design import Verdict, design_corrected, require_certified
 from ..design._baselines import design_pdc, identical_b_model, lqr_gain
 from ..errors import DesignError, InputError
 from ..modeling._linearize import linearize
 from ..sim import feedback_controller, simulate, smc_controller
-from ..sim._engine import require_certified
 from . import _plots as plots
 from ._report import Document
 from ._report import fmt as _fmt
@@ -241,7 +240,7 @@ def build_controllers(cfg, opts: CompareOptions, *, only_listed: bool = False,
         K, _ = lqr_gain(A0, B0, opts.lqr_q * np.eye(model.n), opts.lqr_r * np.eye(model.m))
     except DesignError as exc:  # no stabilising Riccati solution: a result, listed with why
         K = None
-        designs["lqr_failure"] = DesignFailure("infeasible", str(exc))
+        designs["lqr_failure"] = DesignFailure(Verdict.INFEASIBLE, str(exc))
     designs["lqr_K"] = K
     specs = _controller_specs(cfg, opts, designs, allow_uncertified)
     fixed = None
@@ -300,7 +299,7 @@ def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
                 row.update({"status": outcome(res, opts.umax), "sim_status": res.status,
                             "message": res.message, "metrics": res.metrics,
                             "design_verdict": spec.verdict,
-                            "certified": None if spec.verdict == "none" else spec.certified})
+                            "certified": None if spec.verdict == Verdict.NONE else spec.certified})
             rows.append(row)
         if results:
             figures[sc["name"]] = plots.save(

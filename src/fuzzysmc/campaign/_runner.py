@@ -27,9 +27,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._io import OutputFolder
+from ..design import require_certified
 from ..design._result import DesignResult
 from ..errors import InputError
-from ..sim._engine import require_certified
 from ._spec import CampaignSpec, spec_digest
 from ._store import CAMPAIGN_FILES, CampaignStore
 from ._worker import CampaignPlan, ControllerDef, prepared, run_chunk, warm_up

@@ -15,6 +15,7 @@ from .._io import write_json_atomic, write_text_atomic
 from ..analysis import _plots as plots
 from ..analysis._report import Document
 from ..analysis._report import fmt as _fmt
+from ..design import Verdict
 from ._spec import CampaignSpec
 from ._store import CampaignStore
 from ._worker import CampaignPlan
@@ -56,7 +57,7 @@ def summarise(table, spec: CampaignSpec, plan: CampaignPlan) -> dict:
         out[c.name] = {
             "label": c.label,
             "design_verdict": c.verdict,
-            "certified": None if c.verdict == "none" else c.verdict == "certified",
+            "certified": None if c.verdict == Verdict.NONE else c.verdict.certified,
             "runs": int(sel.sum()),
             "success_rate": float(np.mean(outcomes == "converged")) if sel.any() else 0.0,
             "outcomes": {str(k): int(n) for k, n in zip(kinds, counts, strict=True)},

@@ -25,7 +25,13 @@ import numpy as np
 
 from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_text_atomic
 from .._options import REQUIRED, Key, default_of
-from ..design import RELAXATIONS, FeasibilityProblem, prove_full_rank, shape_constraints
+from ..design import (
+    RELAXATIONS,
+    FeasibilityProblem,
+    Verdict,
+    prove_full_rank,
+    shape_constraints,
+)
 from ..design import get_relaxation as _get_relaxation
 from ..errors import InputError
 from ._runner import CampaignProgress, check_executor, dask_client
@@ -113,8 +119,8 @@ def _point(spec: SweepSpec, model) -> dict:
         res = problem.solve(model.A, model.B, min_margin=spec.min_margin, cert_tol=spec.cert_tol,
                             normalize=spec.normalize)
         verdict, message = res.verdict, res.message
-        if rank is not None and verdict == "certified" and not rank.proved:
-            verdict, message = "uncertified", f"rank of B(h): {rank.message}"
+        if rank is not None and verdict == Verdict.CERTIFIED and not rank.proved:
+            verdict, message = Verdict.UNCERTIFIED, f"rank of B(h): {rank.message}"
         out["verdicts"][name] = verdict
         out["margins"][name] = res.margin if np.isfinite(res.margin) else None
         out["messages"][name] = message
@@ -242,7 +248,7 @@ def _ignore_interrupts() -> None:
 
 
 def _summary(spec: SweepSpec, points: list[dict], wall: float, config: str) -> dict:
-    counts = {r: sum(p["verdicts"][r] == "certified" for p in points) for r in spec.relaxations}
+    counts = {r: sum(p["verdicts"][r] == Verdict.CERTIFIED for p in points) for r in spec.relaxations}
     seconds = {}
     for r in spec.relaxations:
         parts = [p["seconds"][r] for p in points]
@@ -298,7 +304,7 @@ def _figure(root, spec: SweepSpec, summary: dict) -> None:
         fig, ax = plt.subplots(figsize=(6.4, 5.2))
         order = sorted(spec.relaxations, key=lambda r: -summary["counts"][r])
         for k, r in enumerate(order):
-            sel = [p for p in pts if p["verdicts"][r] == "certified"]
+            sel = [p for p in pts if p["verdicts"][r] == Verdict.CERTIFIED]
             x = [p["values"][names[0]] for p in sel]
             y = [p["values"][names[1]] if len(names) > 1 else 0.0 for p in sel]
             size = 150 * 0.72 ** k + 12

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..control._options import ControllerOptions
+from ..design import Verdict
 from ..sim._engine import ControllerSpec, prepare, run
 from ..sim._metrics import METRIC_KEYS
 from ..sim._options import SimulationOptions
@@ -35,7 +36,7 @@ class ControllerDef:
     K: np.ndarray
     options: ControllerOptions
     model: str = "config"
-    verdict: str = "none"
+    verdict: Verdict = Verdict.NONE
 
     @classmethod
     def from_spec(cls, name: str, spec: ControllerSpec, *, model: str = "config",
@@ -61,7 +62,7 @@ class ControllerDef:
         opts["rho0"] = tuple(opts["rho0"])
         return cls(d["name"], d["label"], d["kind"], np.array(d["G"], dtype=float),
                    np.array(d["W"], dtype=float), np.array(d["K"], dtype=float),
-                   ControllerOptions(**opts), d["model"], d.get("verdict", "none"))
+                   ControllerOptions(**opts), d["model"], Verdict(d.get("verdict", Verdict.NONE)))
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
+from ..design import Verdict
 from ..errors import InputError, SimulationError
 from ..plants import Plant
 from ..sim._cbuild import FLAGS, NoCompilerError, find_compiler
@@ -351,7 +352,7 @@ def controller_fmu(c: ControllerC, *, state_names, input_names) -> bytes:
     guid = _guid(c.source, "cs")
     xml = _model_description("cs", P, guid, variables, outputs, [], outputs,
                              description="fuzzysmc adaptive fuzzy sliding-mode controller"
-                             + ("" if c.verdict in ("certified", "none") else
+                             + ("" if c.verdict in (Verdict.CERTIFIED, Verdict.NONE) else
                                 f" (UNCERTIFIED design: verdict {c.verdict})"),
                              step=c.period)
     vr_par = n + 2 * m + 2

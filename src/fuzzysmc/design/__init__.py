@@ -16,8 +16,12 @@ from ._result import Certificate, DesignOptions, DesignResult, GridDiagnostics, 
 from ._scaling import Scaling
 from ._shape import shape_constraints
 from ._sliding import reduced_sliding_matrix, simplex_grid, sliding_spectrum, surface_matrix
+from ._verdict import DESIGN_VERDICTS, Verdict, require_certified
 
 __all__ = [
+    "Verdict",
+    "DESIGN_VERDICTS",
+    "require_certified",
     "design_surface",
     "FeasibilityProblem",
     "FeasibilityResult",

@@ -32,6 +32,7 @@ from ._relaxations import get_relaxation
 from ._result import Certificate, DesignResult, GridDiagnostics, LMIProof
 from ._scaling import Scaling
 from ._sliding import simplex_grid, sliding_spectrum, surface_matrix
+from ._verdict import Verdict
 
 __all__ = ["phi", "paper_lmi_blocks", "relaxation_blocks", "check_blocks", "lmi_proof",
            "certify_corrected", "certify_paper", "recertify", "rounding_bound"]
@@ -334,8 +335,8 @@ def recertify(res: DesignResult) -> DesignResult:
     verdict = res.verdict
     message = res.message
     if cert is None or not cert.passed:
-        if verdict == "certified":
-            verdict = "uncertified"
+        if verdict == Verdict.CERTIFIED:
+            verdict = Verdict.UNCERTIFIED
             why = "no certificate" if cert is None else cert.reasons[0]
             message = f"uncertified: the saved design fails the recheck ({why})"
     return replace(res, certificate=cert, verdict=verdict, message=message)

@@ -31,6 +31,7 @@ from ._certificate import lmi_proof, relaxation_blocks
 from ._lmi import SolverContext
 from ._relaxations import get_relaxation
 from ._scaling import Scaling
+from ._verdict import Verdict
 
 __all__ = ["FeasibilityProblem", "FeasibilityResult"]
 
@@ -54,7 +55,7 @@ class FeasibilityResult:
 
     Attributes
     ----------
-    verdict : {"certified", "infeasible", "uncertified"}
+    verdict : Verdict
     margin : float
         t* (normalised coordinates; nan without a solution).
     status : str
@@ -66,7 +67,7 @@ class FeasibilityResult:
         ``assemble``, ``solve``, ``recheck``.
     """
 
-    verdict: str
+    verdict: Verdict
     margin: float
     status: str
     message: str
@@ -240,14 +241,14 @@ class FeasibilityProblem:
         status = str(sol.status)
         seconds = {"assemble": t1 - t0, "solve": t2 - t1}
         if status not in ("Solved", "AlmostSolved"):
-            verdict = "infeasible" if "Infeasible" in status else "uncertified"
+            verdict = Verdict.INFEASIBLE if "Infeasible" in status else Verdict.UNCERTIFIED
             return FeasibilityResult(verdict, float("nan"), status, f"solver: {status}",
                                      seconds=seconds)
         x = np.array(sol.x)
         margin = float(x[-1])
         if not margin > min_margin:
             seconds["recheck"] = 0.0
-            return FeasibilityResult("infeasible", margin, status,
+            return FeasibilityResult(Verdict.INFEASIBLE, margin, status,
                                      f"best margin t* = {margin:.3g} <= {min_margin:g}",
                                      seconds=seconds)
         v = np.concatenate([np.zeros(self._ctx.off_xf), x[:-1]])
@@ -259,10 +260,10 @@ class FeasibilityProblem:
         proof = lmi_proof("", self.relaxation, blocks_s, blocks_o, Xs, cert_tol)
         seconds["recheck"] = time.perf_counter() - t2
         if proof.passed:
-            return FeasibilityResult("certified", margin, status,
+            return FeasibilityResult(Verdict.CERTIFIED, margin, status,
                                      f"rechecked: largest LMI eigenvalue {proof.max_eig:.3g}",
                                      X, F, seconds)
-        return FeasibilityResult("uncertified", margin, status,
+        return FeasibilityResult(Verdict.UNCERTIFIED, margin, status,
                                  f"the recheck fails: largest LMI eigenvalue {proof.max_eig:.3g}"
                                  f" (threshold -{proof.threshold:.1g}), smallest of X "
                                  f"{proof.min_X_eig:.3g}", X, F, seconds)

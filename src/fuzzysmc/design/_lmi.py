@@ -36,6 +36,7 @@ from ._scaling import Scaling
 from ._shape import shape_constraints
 from ._sliding import simplex_grid, sliding_spectrum
 from ._solvers import resolve_solver
+from ._verdict import Verdict
 
 __all__ = ["design_surface", "design_paper", "design_corrected", "cross_check", "solve_relaxation"]
 
@@ -423,12 +424,12 @@ def _search(model, options, alpha, scaling, rank, structural: list[str], shape=(
 # -- verdicts and diagnoses -----------------------------------------------------------------
 def _verdict(path: _Path, options: DesignOptions, condition: bool) -> str:
     if path.certified:
-        return "certified"
+        return Verdict.CERTIFIED
     if path.status in ("infeasible", "infeasible_inaccurate"):
-        return "infeasible"
+        return Verdict.INFEASIBLE
     if path.status in _OK and not condition and not path.margin > options.min_margin:
-        return "infeasible"  # including a point that passes the recheck below min_margin
-    return "uncertified"
+        return Verdict.INFEASIBLE  # including a point that passes the recheck below min_margin
+    return Verdict.UNCERTIFIED
 
 
 def _fmt_eig(z: complex) -> str:
@@ -481,7 +482,7 @@ def stabilisability_diagnosis(A: np.ndarray, B: np.ndarray) -> list[str]:
 
 
 def _message(verdict: str, path: _Path, rank: RankProof, structural: list[str]) -> str:
-    if verdict == "certified":
+    if verdict == Verdict.CERTIFIED:
         return (f"certified ({path.relaxation} relaxation, solver {path.solver.lower()}; "
                 f"{rank.message})")
     if not rank.proved:
@@ -548,7 +549,7 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None, *,
         margin = ROA_MARGIN_FACTOR * options.cert_tol
         alpha = chosen.alpha  # the decay rate the roa design keeps (certified with it)
     diagnosis = []
-    if verdict != "certified":
+    if verdict != Verdict.CERTIFIED:
         diagnosis += structural
         cert = chosen.certificate
         if cert is not None:
@@ -708,7 +709,7 @@ def design_paper(model: TSModel, options: DesignOptions | None = None) -> Design
         extra.update({"sliding_max_real_eig": None, "sliding_max_real_eig_Q_identity": None,
                       "sliding_worst_h": None})
     message = _message(verdict, path, rank, [])
-    if verdict != "certified" and sol.status in _OK and not sol.value > options.min_margin:
+    if verdict != Verdict.CERTIFIED and sol.status in _OK and not sol.value > options.min_margin:
         message = f"{verdict}: LMI (6) has best margin t* = {sol.value:.4g} <= 0"
     log.info("paper method: status %s, margin %.4g, verdict %s", sol.status, sol.value, verdict)
     return DesignResult(

@@ -22,13 +22,14 @@ from ..errors import InputError
 from ._rank import RankProof
 from ._relaxations import RELAXATIONS, relaxation_names
 from ._solvers import SOLVERS as _SOLVER_NAMES
+from ._verdict import DESIGN_VERDICTS, Verdict
 
 __all__ = ["DesignOptions", "LMIProof", "GridDiagnostics", "Certificate", "DesignResult",
            "METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
 
 METHODS = ("corrected", "paper")
 OBJECTIVES = ("margin", "decay", "condition", "roa")
-VERDICTS = ("certified", "infeasible", "uncertified")
+VERDICTS = tuple(str(v) for v in DESIGN_VERDICTS)
 
 
 SOLVERS = tuple(_SOLVER_NAMES.values())
@@ -273,8 +274,9 @@ class DesignResult:
         ``relaxation`` and ``solver`` of the path that produced the returned point.
     status : str
         cvxpy's solver status of that path (``optimal``, ``infeasible``, ...).
-    verdict : {"certified", "infeasible", "uncertified"}
-        ``certified`` only when the certificate passed.
+    verdict : Verdict
+        :attr:`Verdict.CERTIFIED` only when the certificate passed (one of
+        :data:`DESIGN_VERDICTS`).
     message : str
         One line: the verdict and its main reason.
     margin : float
@@ -308,7 +310,7 @@ class DesignResult:
     relaxation: str
     solver: str
     status: str
-    verdict: str
+    verdict: Verdict
     margin: float
     alpha: float
     X: np.ndarray
@@ -327,10 +329,14 @@ class DesignResult:
     extra: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        if self.verdict in VERDICTS:  # a loaded word becomes the enum; others fail the load
+            object.__setattr__(self, "verdict", Verdict(self.verdict))
+
     @property
     def certified(self) -> bool:
         """True only when the independent certificate passed."""
-        return self.verdict == "certified"
+        return self.verdict == Verdict.CERTIFIED
 
     def to_dict(self, *, timings: bool = True) -> dict:
         """JSON-ready dictionary (matrices as nested lists, non-finite numbers as None)."""

@@ -6,7 +6,6 @@ from ._engine import (
     ControllerSpec,
     feedback_controller,
     prepare,
-    require_certified,
     run,
     simulate,
     smc_controller,
@@ -28,7 +27,6 @@ __all__ = [
     "SimulationOptions",
     "SimulationResult",
     "require_compiler",
-    "require_certified",
     "TRAJECTORY_FILES",
     "NoCompilerError",
 ]

@@ -16,11 +16,11 @@ import numpy as np
 
 from ..control._options import ControllerOptions
 from ..control._surface import require_premise_rates
-from ..design import model_mismatch
+from ..design import Verdict, model_mismatch, require_certified
 from ..design._relaxations import get_relaxation
 from ..design._result import DesignResult
 from ..design._shape import shape_constraints
-from ..errors import DimensionError, InputError, UncertifiedDesignError
+from ..errors import DimensionError, InputError
 from ..fuzzy._cgrades import grades_c, premise_sources
 from ..fuzzy._model import TSModel
 from ..plants._base import Plant
@@ -36,7 +36,7 @@ from ._result import SimulationResult
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ControllerSpec", "smc_controller", "feedback_controller", "require_certified", "Loop",
+__all__ = ["ControllerSpec", "smc_controller", "feedback_controller", "Loop",
            "prepare", "run", "simulate"]
 
 
@@ -56,10 +56,10 @@ class ControllerSpec:
         Feedback gains (feedback kind).
     options : ControllerOptions
     label : str
-    verdict : {"certified", "uncertified", "infeasible", "none"}
-        The verdict of the LMI design behind the controller ("none": no design claims a
-        certificate, e.g. LQR or gains given by hand). Outputs of a loop whose verdict is
-        "uncertified" or "infeasible" are marked so.
+    verdict : Verdict
+        The verdict of the LMI design behind the controller (:attr:`Verdict.NONE`: no design
+        claims a certificate, e.g. LQR or gains given by hand). Outputs of a loop whose
+        verdict is uncertified or infeasible are marked so.
     """
 
     kind: str
@@ -69,34 +69,20 @@ class ControllerSpec:
     K: np.ndarray
     options: ControllerOptions
     label: str = ""
-    verdict: str = "none"
+    verdict: Verdict = Verdict.NONE
+
+    def __post_init__(self):
+        object.__setattr__(self, "verdict", Verdict(self.verdict))
 
     @property
     def certified(self) -> bool:
         """True when the controller's LMI design is certified."""
-        return self.verdict == "certified"
+        return self.verdict.certified
 
     @property
     def uncertified(self) -> bool:
         """True when an LMI design stands behind the controller and it is not certified."""
-        return self.verdict in ("uncertified", "infeasible")
-
-
-def require_certified(design: DesignResult, *, allow_uncertified: bool = False,
-                      what: str = "design") -> None:
-    """The one policy for uncertified designs: raise unless certified or explicitly allowed.
-
-    Raises
-    ------
-    UncertifiedDesignError
-        With the design's one-line reason and the way out (``allow_uncertified``).
-    """
-    if design.certified or allow_uncertified:
-        return
-    reason = design.message or f"verdict {design.verdict}"
-    raise UncertifiedDesignError(
-        f"refused: the {what} is {design.verdict} ({reason.split(': ', 1)[-1]}); pass "
-        "--allow-uncertified (API: allow_uncertified=True) to run it anyway, marked uncertified")
+        return self.verdict.failed
 
 
 def smc_controller(model: TSModel, design: DesignResult, options: ControllerOptions | None = None,
@@ -140,10 +126,12 @@ def _check_shape_region(model: TSModel, design: DesignResult) -> None:
 
 
 def feedback_controller(model: TSModel, K: np.ndarray, options: ControllerOptions | None = None,
-                        *, label: str = "state feedback", verdict: str = "none") -> ControllerSpec:
+                        *, label: str = "state feedback",
+                        verdict: Verdict = Verdict.NONE) -> ControllerSpec:
     """PDC u = -sum_i h_i K_i x (a single K of shape (m, n) is used for every rule).
 
-    ``verdict``: of the LMI design the gains come from ("none" for gains without one).
+    ``verdict``: of the LMI design the gains come from (:attr:`Verdict.NONE` for gains
+    without one).
     """
     K = np.asarray(K, dtype=float)
     if K.ndim == 2:
@@ -186,7 +174,7 @@ class Loop:
     is_smc: bool
     label: str
     names: tuple
-    verdict: str = "none"
+    verdict: Verdict = Verdict.NONE
     model: object = None  # the controller's TSModel (its validity region)
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._io import write_bytes_atomic, write_text_atomic
+from ..design import Verdict
 
 __all__ = ["SimulationResult", "TRAJECTORY_FILES"]
 
@@ -40,9 +41,10 @@ class SimulationResult:
         See :func:`fuzzysmc.sim._metrics.metrics_from_kernel`.
     label : str
     state_names, input_names : tuple of str
-    design_verdict : str
-        Verdict of the LMI design behind the controller ("none" when none claims one); a run
-        of an "uncertified" or "infeasible" design is marked uncertified in every output.
+    design_verdict : Verdict
+        Verdict of the LMI design behind the controller (:attr:`Verdict.NONE` when none
+        claims one); a run of an uncertified or infeasible design is marked uncertified in
+        every output.
     """
 
     t: np.ndarray
@@ -61,12 +63,15 @@ class SimulationResult:
     input_names: tuple = ()
     input_units: tuple = ()
     info: dict = field(default_factory=dict)
-    design_verdict: str = "none"
+    design_verdict: Verdict = Verdict.NONE
+
+    def __post_init__(self):
+        object.__setattr__(self, "design_verdict", Verdict(self.design_verdict))
 
     @property
     def uncertified(self) -> bool:
         """True when the controller's LMI design is not certified (the run is marked so)."""
-        return self.design_verdict in ("uncertified", "infeasible")
+        return self.design_verdict.failed
 
     @property
     def success(self) -> bool:
@@ -103,4 +108,4 @@ class SimulationResult:
         """Status, message, end time and metrics as a JSON-ready dict."""
         return {"status": self.status, "message": self.message, "t_end": self.t_end,
                 "metrics": self.metrics, "design_verdict": self.design_verdict,
-                "certified": self.design_verdict == "certified"}
+                "certified": self.design_verdict.certified}
