@@ -203,7 +203,10 @@ def test_a_period_that_is_not_finite_and_positive_exits_2(tmp_path, capsys, peri
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_a_non_finite_state_is_reported_and_leaves_the_controller_untouched(precision):
     """A sensor fault (x not finite) or a state so large that the law overflows: the step
-    returns <PREFIX>_NONFINITE, writes no u and keeps the gains; the next finite x works."""
+    returns <PREFIX>_NOT_FINITE (Status.NOT_FINITE), writes no u and keeps the gains; the next
+    finite x works."""
+    from fuzzysmc.sim._status import Status
+
     cfg, spec = _setup(PAPER_TOML)
     c = controller_c(spec, period=PERIOD, prefix="nf", precision=precision)
     ffi, lib = load_controller(c)
@@ -214,24 +217,31 @@ def test_a_non_finite_state_is_reported_and_leaves_the_controller_untouched(prec
     rho = (state.rho[0], state.rho[1])
     big = 1e200 if precision == "double" else 3e38
     for bad in ([float("inf"), 0, 0, 0], [float("nan"), 0, 0, 0], [big, big, big, big]):
-        assert lib.nf_step(state, ffi.new(f"{precision}[4]", bad), u) == 4
-        assert u[0] == 12.5 and (state.rho[0], state.rho[1]) == rho and state.status == 4
+        assert lib.nf_step(state, ffi.new(f"{precision}[4]", bad), u) == Status.NOT_FINITE
+        assert u[0] == 12.5 and (state.rho[0], state.rho[1]) == rho
+        assert state.status == Status.NOT_FINITE
     assert lib.nf_step(state, ffi.new(f"{precision}[4]", [0.1, 0, 0.05, 0]), u) == 0
     assert np.isfinite(u[0]) and u[0] != 12.5
 
 
 def test_where_the_law_is_undefined_the_step_writes_nothing():
-    """G = 0 makes C(h) B(h) singular everywhere: <PREFIX>_UNDEFINED, u and S not written, the
-    gains kept (a caller that holds the previous u never applies a NaN)."""
+    """G = 0 makes C(h) B(h) singular everywhere: <PREFIX>_LAW_UNDEFINED, u and S not written,
+    the gains kept (a caller that holds the previous u never applies a NaN)."""
+    from fuzzysmc.sim._status import Status
+
     cfg, spec = _setup(PAPER_TOML)
     c = controller_c(replace(spec, G=np.zeros_like(spec.G)), period=PERIOD, prefix="ud")
-    assert "#define UD_UNDEFINED 3" in c.header
+    assert f"#define UD_LAW_UNDEFINED {int(Status.LAW_UNDEFINED)}" in c.header
+    codes = [int(line.split()[2]) for line in c.header.splitlines()
+             if line.startswith("#define UD_") and line.split()[1] in
+             {f"UD_{s.name}" for s in Status}]
+    assert codes == list(range(len(codes))) and codes[0] == Status.OK  # contiguous, 0 = ok
     ffi, lib = load_controller(c)
     state = ffi.new("ud_state *")
     lib.ud_init(state)
     u = ffi.new("double[1]", [12.5])
     rho = (state.rho[0], state.rho[1])
-    assert lib.ud_step(state, ffi.new("double[4]", [0.1, 0, 0.05, 0]), u) == 3
+    assert lib.ud_step(state, ffi.new("double[4]", [0.1, 0, 0.05, 0]), u) == Status.LAW_UNDEFINED
     assert u[0] == 12.5 and state.S[0] == 0.0 and (state.rho[0], state.rho[1]) == rho
 
 

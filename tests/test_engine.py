@@ -231,7 +231,10 @@ def test_run_with_other_disturbance_values(paper_config, corrected_design):
     via_run = run(loop, dist=prepare(c.plant, spec, sim, louder).dist)
     assert np.array_equal(direct.x, via_run.x)
     # a rule-weighted disturbance: the same compiled code reads it as data
-    other = (np.array([[0, 0, 0.1, 1.0, 0.0]]), np.zeros((0, 3)), np.zeros(1), 0.01, 0)
+    from fuzzysmc.sim._disturbance import DisturbanceData
+
+    other = DisturbanceData(np.array([[0, 0, 0.1, 1.0, 0.0]]), np.zeros((0, 3)), np.zeros(1),
+                            0.01, 0)
     dist = Disturbance(np.array([[0, 0, 0.1, 1.0, 0.0]]))
     assert np.array_equal(run(loop, dist=other).x, simulate(c.plant, spec, sim, dist).x)
 

@@ -5,11 +5,21 @@ User names (states, inputs, parameters) never reach the C source: each symbol is
 (``out``, ``d__0``, ``math``, a C keyword...) is safe. Small integer powers are printed as
 products (x*x rather than pow(x, 2)), as the engine's NumPy reference computes them. Constants
 (pi, E, EulerGamma ...) are printed as 17-digit literals.
+
+The generated units are described, not concatenated by hand: a :class:`CStruct` declares a
+struct once (its C typedef, the cffi declaration and the Python filling, which checks that
+every field is set, come from it); the fixed parts are real C files shipped in
+``fuzzysmc/csrc`` (:func:`fixed_c`), written against ``fz_real``, the unit's precision
+(``fz_base.h``), with literals ``FZ_R(0.5)`` (:func:`real_literal`).
 """
 
 from __future__ import annotations
 
-__all__ = ["c_lines", "c_expr"]
+import enum
+from dataclasses import dataclass
+
+__all__ = ["c_lines", "c_expr", "CType", "CField", "CStruct", "FilledStruct", "fixed_c",
+           "real_literal"]
 
 
 def _printer():
@@ -60,3 +70,150 @@ def c_lines(targets: list[str], exprs: list, mapping: dict, *, indent: str = "  
     out = [f"{indent}const double {sym} = {pr.doprint(e)};" for sym, e in temps]
     out += [f"{indent}{tgt} = {pr.doprint(e)};" for tgt, e in zip(targets, reduced, strict=True)]
     return out
+
+
+# -- typed descriptions of generated C ---------------------------------------------------------
+
+class CType(enum.Enum):
+    """The C type of one struct field (``fz_real`` is the unit's precision, fz_base.h)."""
+
+    REAL = "fz_real"
+    REALS = "const fz_real *"  # an array the C reads
+    REALS_OUT = "fz_real *"  # an array the C writes
+    LONG = "long"
+    INT = "int"
+
+    @property
+    def pointer(self) -> bool:
+        """True for the array fields."""
+        return self.value.endswith("*")
+
+
+@dataclass(frozen=True)
+class CField:
+    """One field of a generated struct: its name, C type and meaning (the C comment).
+
+    ``ctype`` is a :class:`CType`, or the name of another generated type (a nested struct,
+    an exported ``<prefix>_real``); ``count`` > 0 makes the field an array of that length.
+    """
+
+    name: str
+    ctype: CType | str
+    doc: str
+    count: int = 0
+
+    def declaration(self) -> str:
+        """``type name;`` or ``type name[count];``."""
+        ctype = self.ctype.value if isinstance(self.ctype, CType) else self.ctype
+        sep = "" if ctype.endswith("*") else " "
+        return f"{ctype}{sep}{self.name}{f'[{self.count}]' if self.count else ''};"
+
+
+@dataclass(frozen=True)
+class CStruct:
+    """A struct of generated C, declared once: the C typedef, the cffi declaration and the
+    Python code that fills it (with a check that every field is set) all come from it.
+
+    Attributes
+    ----------
+    name : str
+        The C type name (``fz_in``).
+    fields : tuple of CField
+    """
+
+    name: str
+    fields: tuple[CField, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The field names, in order."""
+        return tuple(f.name for f in self.fields)
+
+    def typedef(self) -> str:
+        """``typedef struct { ... } name;`` with each field's meaning as a comment."""
+        body = "\n".join(f"    {f.declaration()}  /* {f.doc} */" for f in self.fields)
+        return f"typedef struct {{\n{body}\n}} {self.name};\n"
+
+    def subset(self, names, *, name: str | None = None) -> CStruct:
+        """The struct of the fields ``names`` (in this struct's order)."""
+        unknown = set(names) - set(self.names)
+        if unknown:
+            raise KeyError(f"{self.name} has no field {sorted(unknown)[0]!r}")
+        return CStruct(name or self.name, tuple(f for f in self.fields if f.name in names))
+
+    def _check_keys(self, values) -> None:
+        missing = [n for n in self.names if n not in values]
+        extra = sorted(set(values) - set(self.names))
+        if missing or extra:
+            raise KeyError(f"{self.name}: " + "; ".join(
+                part for part in (f"fields not set: {', '.join(missing)}" if missing else "",
+                                  f"not fields: {', '.join(extra)}" if extra else "") if part))
+
+    def fill(self, ffi, values) -> FilledStruct:
+        """A new cffi ``name *`` with every field set from ``values`` {field: value}.
+
+        Array fields take float64 arrays (a C-contiguous copy is made when needed; the arrays
+        stay alive with the returned object); scalar fields numbers.
+
+        Raises
+        ------
+        KeyError
+            When a field is not in ``values`` or ``values`` names something else: a field
+            never written is the defect this check exists for.
+        """
+        import numpy as np
+
+        self._check_keys(values)
+        cdata = ffi.new(f"{self.name} *")
+        keep = []
+        for f in self.fields:
+            v = values[f.name]
+            if not isinstance(f.ctype, CType) or f.count:
+                raise TypeError(f"{self.name}.{f.name}: only scalar and pointer fields are "
+                                "filled from Python")
+            if f.ctype.pointer:
+                arr = np.ascontiguousarray(v, dtype=np.float64)
+                if arr.size == 0:
+                    arr = np.zeros(1)
+                keep.append(arr)
+                setattr(cdata, f.name, ffi.cast("double *", ffi.from_buffer(arr)))
+            else:
+                setattr(cdata, f.name, float(v) if f.ctype is CType.REAL else int(v))
+        return FilledStruct(cdata, tuple(keep))
+
+    def initializer(self, values) -> str:
+        """C of a brace initializer ``{v1, v2, ...}`` in field order from ``values``
+        {field: C expression}; every field must be given (KeyError otherwise)."""
+        self._check_keys(values)
+        return "{" + ", ".join(str(values[n]) for n in self.names) + "}"
+
+
+@dataclass(frozen=True)
+class FilledStruct:
+    """A filled cffi struct and the arrays its pointers point into (kept alive with it)."""
+
+    cdata: object
+    arrays: tuple
+
+
+def fixed_c(name: str) -> str:
+    """The text of the fixed C file ``name`` shipped in ``fuzzysmc/csrc`` (package data)."""
+    from importlib.resources import files
+
+    return files("fuzzysmc").joinpath("csrc", name).read_text(encoding="utf-8")
+
+
+def real_literal(value: float) -> str:
+    """``value`` as a literal of the unit's precision: ``FZ_R(0.5)`` (17 significant digits,
+    exact in double), ``HUGE_VAL``-based for infinities."""
+    import math
+
+    v = float(value)
+    if math.isnan(v):
+        raise ValueError("a NaN has no C literal")
+    if math.isinf(v):
+        return "((fz_real)HUGE_VAL)" if v > 0 else "((fz_real)-HUGE_VAL)"
+    text = repr(v)
+    if "e" not in text and "." not in text:  # inf/nan excluded: an integral value, e.g. 2.0
+        text += ".0"
+    return f"FZ_R({text})"

@@ -150,7 +150,7 @@ def _prepare(plan: CampaignPlan) -> _Prepared:
     plant = cfg.plant
     names = plant.param_names() if plant is not None else ()
     first = next(iter(loops.values()))
-    noise_len = first.dist[2].shape[0]
+    noise_len = first.dist.noise.shape[0]
     return _Prepared(spec, loops, tuple(names), first.plant_p,
                      np.array(plan.simulation.x0, float),
                      np.array(cfg.disturbance.sinusoids, dtype=float), umax,
@@ -182,9 +182,7 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
                             noise_std=prep.noise_std, noise_len=prep.noise_len)
         for c in plan.controllers:
             loop = prep.loops[c.name]
-            dsin, dstep, noise, *rest = loop.dist
-            dist = (np.ascontiguousarray(sample.sinusoids), dstep,
-                    noise if sample.noise is None else sample.noise, *rest)
+            dist = loop.dist.replace(sinusoids=sample.sinusoids, noise=sample.noise)
             res = run(loop, plant_p=sample.plant_p, x0=sample.x0, dist=dist)
             steps += int(res.info["steps"])
             row = {"run": i, "controller": c.name,

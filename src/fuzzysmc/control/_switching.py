@@ -29,7 +29,8 @@ class Switching:
     value : callable
         ``value(S, width) -> ndarray``, componentwise.
     c_expr : str
-        C expression in ``double s`` (one component of S) and ``double w`` (the width).
+        C expression in ``s`` (one component of S) and ``w`` (the width), of type
+        ``fz_real``; literals written ``FZ_R(1.0)`` (the unit's precision).
     doc : str
     """
 
@@ -43,11 +44,11 @@ SWITCHING: dict[str, Switching] = {
     "sign": Switching(
         "sign", lambda S, w: np.sign(S),
         # without branches: S changes sign at almost every step while sliding
-        "((double)(s > 0.0) - (double)(s < 0.0))",
+        "((fz_real)(s > FZ_R(0.0)) - (fz_real)(s < FZ_R(0.0)))",
         "sgn(S), the paper's discontinuous switching"),
     "sat": Switching(
         "sat", lambda S, w: np.clip(np.asarray(S) / w, -1.0, 1.0),
-        "fmin(fmax(s / w, -1.0), 1.0)", "sat(S / boundary_layer), a linear boundary layer"),
+        "fmin(fmax(s / w, -FZ_R(1.0)), FZ_R(1.0))", "sat(S / boundary_layer), a linear boundary layer"),
     "tanh": Switching(
         "tanh", lambda S, w: np.tanh(np.asarray(S) / w),
         "tanh(s / w)", "tanh(S / boundary_layer), a smooth boundary layer"),

@@ -1,12 +1,14 @@
 """The designed controller as standalone, dependency-free C99 (a header and one source file).
 
-The law is the engine's own C (:func:`fuzzysmc.sim._cgen.law_c`: memberships and their
+The law is the engine's own (:func:`fuzzysmc.sim._cgen.law_unit`: memberships and their
 derivatives, law (21) with adaptive laws (22), the C'x term, switching function, dead zone,
 leakage, rho bound, actuator limit), with every constant of the design baked in at full
 precision (``repr``: 17 significant digits). The controller is sampled-data with period T:
 at each sample ``<prefix>_step`` reads x, returns u (held by the caller over the period) and
 steps the adaptive gains at the controller's rate, rho_k+1 = min(rho_k + T rho'_k, rho_max),
-as the engine's sampled-data loop does. No dynamic allocation; ``double`` or ``float``.
+as the engine's sampled-data loop does. No dynamic allocation; ``double`` or ``float`` (the
+unit's ``fz_real``, ``FZ_SINGLE``: no text is rewritten). The public types are declared once
+(:data:`PUBLIC`): the header's typedefs and the cffi declaration come from them.
 """
 
 from __future__ import annotations
@@ -16,21 +18,47 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._ccode import CField, CStruct, CType, fixed_c, real_literal
 from ..design import Verdict
 from ..errors import InputError
-from ..fuzzy._membership import C_SIGMOID
-from ..sim._cgen import IN_FIELDS, LINALG, PRELUDE, law_c, sizes_c, struct_c
+from ..sim._cgen import FZ_IN, LAW_FIELDS, law_unit, sizes_c
 from ..sim._engine import ControllerSpec, law_data, loop_spec
+from ..sim._status import Status, status_defines
 
 __all__ = ["ControllerC", "controller_c", "check_identifier", "load_controller", "cdef",
-           "LAW_FIELDS", "PRECISIONS", "TUNABLE"]
+           "PRECISIONS", "TUNABLE", "public_structs"]
 
 PRECISIONS = ("double", "float")
-#: the fields of the engine's fz_in that the law reads (the exported struct)
-LAW_FIELDS = ("A", "B", "G", "W", "Z", "K", "PC", "upar", "gamma0", "gamma1", "epsilon",
-              "boundary_layer", "deadzone", "leakage", "rho_max", "umax")
 #: the parameters a user (or an FMU) may change at run time
 TUNABLE = ("gamma0", "gamma1", "epsilon")
+#: the law's struct in the exported unit
+_LAW_IN = FZ_IN.subset(LAW_FIELDS)
+
+
+def public_structs(prefix: str, m: int) -> tuple[CStruct, CStruct]:
+    """``<prefix>_params`` and ``<prefix>_state``, the exported controller's public types
+    (the one declaration of the header's typedefs and of the cffi declaration)."""
+    real = f"{prefix}_real"
+    params = CStruct(f"{prefix}_params", (
+        CField("gamma0", real, "adaptation rate of rho0 (22)"),
+        CField("gamma1", real, "adaptation rate of rho1 (22)"),
+        CField("epsilon", real, "epsilon of (22)"),
+        CField("rho0", real, "initial gains", 2),
+    ))
+    state = CStruct(f"{prefix}_state", (
+        CField("par", params.name, f"set by {prefix}_init; change, then {prefix}_reset to "
+               "restart"),
+        CField("rho", real, "adaptive gains rho0_hat, rho1_hat", 2),
+        CField("S", real, "switching function of the last step", m),
+        CField("saturated", CType.INT, "the last u hit umax"),
+        CField("status", CType.INT, f"the last {prefix.upper()}_* status code"),
+    ))
+    return params, state
+
+
+def _prototypes(P: str) -> str:
+    return (f"void {P}_init({P}_state *s);\nvoid {P}_reset({P}_state *s);\n"
+            f"int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u);\n")
 
 
 @dataclass(frozen=True)
@@ -50,8 +78,8 @@ class ControllerC:
     defaults : dict
         The run-time parameters as ``<prefix>_init`` sets them: ``gamma0``, ``gamma1``,
         ``epsilon``, ``rho0_init``, ``rho1_init``.
-    verdict : str
-        The design's verdict (``certified``; anything else is written as a warning).
+    verdict : Verdict
+        The design's verdict (certified; anything else is written as a warning).
     """
 
     prefix: str
@@ -112,27 +140,10 @@ def _check_period(period: float, precision: str) -> None:
                          f"{precision} precision, got {period!r}", name="period")
 
 
-#: floating-point literals of the generated C (not parts of identifiers)
-_LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
-
-
-def _single_precision(code: str) -> str:
-    """The law's C in single precision: ``double`` becomes the build's real type and every
-    literal a float literal, so no expression is promoted to double (-Wdouble-promotion)."""
-    return _LITERAL.sub(r"\1f", re.sub(r"\bdouble\b", "fz_real", code))
-
-
-def _num(v: float) -> str:
-    v = float(v)
-    if np.isinf(v):
-        return "HUGE_VAL" if v > 0 else "-HUGE_VAL"
-    return repr(v)
-
-
-def _array(name: str, values: np.ndarray, real: str) -> str:
+def _array(name: str, values: np.ndarray) -> str:
     flat = np.ravel(np.asarray(values, dtype=float))
-    body = ", ".join(_num(v) for v in flat) if flat.size else "0.0"
-    return f"static const {real} {name}[{max(flat.size, 1)}] = {{{body}}};"
+    body = ", ".join(real_literal(v) for v in flat) if flat.size else "FZ_R(0.0)"
+    return f"static const fz_real {name}[{max(flat.size, 1)}] = {{{body}}};"
 
 
 def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
@@ -158,38 +169,34 @@ def controller_c(spec: ControllerSpec, *, period: float, prefix: str = "fzc",
     _check_period(period, precision)
     model, opt = spec.model, spec.options
     loop = loop_spec(None, spec)
-    arrays, scalars = law_data(spec, loop)
-    real = "fz_real"
-    P = prefix
-    fields = tuple(f for f in IN_FIELDS if f[0] in LAW_FIELDS)
-    law = "\n".join([struct_c("fz_in", fields), C_SIGMOID, loop.grades, LINALG, law_c(loop)])
-    if precision == "float":
-        law = _single_precision(law)
+    data = law_data(spec, loop)
+    P, U = prefix, prefix.upper()
     header = _header(P, model.n, model.m, model.r, float(period), precision, opt, provenance,
                      spec.verdict)
-    data = "\n".join(_array(f"FZ_{k}", v, "double" if precision == "double" else real)
-                     for k, v in arrays.items())
-    init = ", ".join(f"FZ_{k}" for k in arrays) + ", " + ", ".join(
-        f"{_num(scalars[k])}" for k in LAW_FIELDS if k in scalars)
+    arrays = "\n".join(_array(f"FZ_{k}", v) for k, v in data.items()
+                       if isinstance(v, np.ndarray))
+    default = _LAW_IN.initializer({k: f"FZ_{k}" if isinstance(v, np.ndarray) else real_literal(v)
+                                   for k, v in data.items()})
     tunables = "\n".join(f"    D.{k} = s->par.{k};" for k in TUNABLE)
     source = f"""/* {P}.c: generated by fuzzysmc; see {P}.h. Compile with any C99 compiler and -lm. */
 #include "{P}.h"
-{'#include <tgmath.h>' if precision == 'float' else '#include <math.h>'}
-typedef {precision} fz_real;
-{PRELUDE}
+{'#define FZ_SINGLE' if precision == 'float' else ''}
+{fixed_c('fz_base.h')}
 {sizes_c(model.n, model.m, model.r, model.p)}
-{law}
-{data}
+{status_defines(controller=True)}
+{_LAW_IN.typedef()}
+{law_unit(loop)}
+{arrays}
 
-static const fz_in FZ_DEFAULT = {{{init}}};
+static const fz_in FZ_DEFAULT = {default};
 
 void {P}_init({P}_state *s)
 {{
-    s->par.gamma0 = {_num(scalars['gamma0'])};
-    s->par.gamma1 = {_num(scalars['gamma1'])};
-    s->par.epsilon = {_num(scalars['epsilon'])};
-    s->par.rho0[0] = {_num(opt.rho0[0])};
-    s->par.rho0[1] = {_num(opt.rho0[1])};
+    s->par.gamma0 = {real_literal(data['gamma0'])};
+    s->par.gamma1 = {real_literal(data['gamma1'])};
+    s->par.epsilon = {real_literal(data['epsilon'])};
+    s->par.rho0[0] = {real_literal(opt.rho0[0])};
+    s->par.rho0[1] = {real_literal(opt.rho0[1])};
     {P}_reset(s);
 }}
 
@@ -197,38 +204,38 @@ void {P}_reset({P}_state *s)
 {{
     s->rho[0] = s->par.rho0[0];
     s->rho[1] = s->par.rho0[1];
-    for (int a = 0; a < NU; a++) s->S[a] = 0.0;
+    for (int a = 0; a < FZ_NU; a++) s->S[a] = FZ_R(0.0);
     s->saturated = 0;
-    s->status = 0;
+    s->status = {U}_OK;
 }}
 
 int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
 {{
     fz_in D = FZ_DEFAULT;
 {tunables}
-    fz_real xs[NX], us[NU], rhod[2], rho[2], h[NR], dh[NR * NP1], S[NU];
+    fz_real xs[FZ_NX], us[FZ_NU], rhod[2], rho[2], h[FZ_NR], dh[FZ_NR * FZ_NP1], S[FZ_NU];
     int finite = 1;
-    for (int a = 0; a < NX; a++) {{
+    for (int a = 0; a < FZ_NX; a++) {{
         xs[a] = x[a];
         finite = finite && isfinite(xs[a]);
     }}
-    if (!finite) return s->status = {P.upper()}_NONFINITE;  /* u not written, gains kept */
+    if (!finite) return s->status = {U}_NOT_FINITE;  /* u not written, gains kept */
     rho[0] = s->rho[0];
     rho[1] = s->rho[1];
     int sat = 0;
     int st = fz_law(&D, xs, rho, us, rhod, S, h, dh, &sat);
-    for (int a = 0; a < NU; a++) finite = finite && isfinite(us[a]) && isfinite(S[a]);
+    for (int a = 0; a < FZ_NU; a++) finite = finite && isfinite(us[a]) && isfinite(S[a]);
     finite = finite && isfinite(rhod[0]) && isfinite(rhod[1]);
     fz_real next[2];
     for (int q = 0; q < 2; q++) {{  /* the gains at the controller's rate */
-        next[q] = rho[q] + (fz_real){_num(period)} * rhod[q];
+        next[q] = rho[q] + {real_literal(period)} * rhod[q];
         next[q] = next[q] > D.rho_max ? D.rho_max : next[q];
         finite = finite && isfinite(next[q]);
     }}
-    if (st == 0 && !finite) st = {P.upper()}_NONFINITE;
+    if (st == {U}_OK && !finite) st = {U}_NOT_FINITE;
     s->status = st;
-    if (st != 0) return st;  /* u not written, gains kept */
-    for (int a = 0; a < NU; a++) {{
+    if (st != {U}_OK) return st;  /* u not written, gains kept */
+    for (int a = 0; a < FZ_NU; a++) {{
         u[a] = us[a];
         s->S[a] = S[a];
     }}
@@ -238,23 +245,18 @@ int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u)
     return st;
 }}
 """
-    defaults = {"gamma0": float(scalars["gamma0"]), "gamma1": float(scalars["gamma1"]),
-                "epsilon": float(scalars["epsilon"]), "rho0_init": float(opt.rho0[0]),
+    defaults = {"gamma0": float(data["gamma0"]), "gamma1": float(data["gamma1"]),
+                "epsilon": float(data["epsilon"]), "rho0_init": float(opt.rho0[0]),
                 "rho1_init": float(opt.rho0[1])}
     return ControllerC(P, header, source, model.n, model.m, model.r, float(period), precision,
                        defaults, spec.verdict)
 
 
 def cdef(c: ControllerC) -> str:
-    """The declarations of the header, for cffi."""
-    P, real = c.prefix, c.precision
-    return (f"typedef {real} {P}_real;\n"
-            f"typedef struct {{ {P}_real gamma0, gamma1, epsilon; {P}_real rho0[2]; }} "
-            f"{P}_params;\n"
-            f"typedef struct {{ {P}_params par; {P}_real rho[2]; {P}_real S[{c.m}]; "
-            f"int saturated; int status; }} {P}_state;\n"
-            f"void {P}_init({P}_state *s);\nvoid {P}_reset({P}_state *s);\n"
-            f"int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u);\n")
+    """The declarations of the header, for cffi (from :func:`public_structs`)."""
+    params, state = public_structs(c.prefix, c.m)
+    return (f"typedef {c.precision} {c.prefix}_real;\n" + params.typedef() + state.typedef()
+            + _prototypes(c.prefix))
 
 
 def load_controller(c: ControllerC):
@@ -268,52 +270,38 @@ def load_controller(c: ControllerC):
 
 
 def _header(P, n, m, r, period, precision, opt, provenance, verdict) -> str:
-    real = precision
+    U = P.upper()
     lines = "\n".join(f" * {line}" for line in provenance.splitlines() if line.strip())
     warning = ("" if verdict in (Verdict.CERTIFIED, Verdict.NONE) else
                f" *\n * WARNING: UNCERTIFIED design (verdict {verdict}): no stability proof "
                "covers this controller.\n")
+    codes = "\n".join(f" *   {U}_{s.name} ({int(s)}): {s.meaning}" for s in Status
+                      if s.in_controller)
+    params, state = public_structs(P, m)
     return f"""/* {P}.h: adaptive fuzzy sliding-mode controller, generated by fuzzysmc.
 {warning} *
 {lines}
  *
  * Sampled-data controller with period {period!r} s: call {P}_step once per period with the
  * measured state x[{n}]; apply u[{m}] until the next call (zero-order hold). {P}_step also
- * steps the adaptive gains rho (rho_k+1 = min(rho_k + T rho'_k, rho_max)). Returns 0, or
- * {P.upper()}_UNDEFINED where the law is undefined at x (the grades all zero, or C(h) B(h)
- * singular), or {P.upper()}_NONFINITE where x or the result is not finite (a sensor fault, a
- * state far outside the model's range); then u is not written and the gains are kept.
+ * steps the adaptive gains rho (rho_k+1 = min(rho_k + T rho'_k, rho_max)). It returns:
+{codes}
+ * on a code other than {U}_OK, u is not written and the gains are kept.
  * No dynamic allocation, no globals written: one {P}_state per controller.
  * Switching: {opt.switching}; C'x term: {opt.cdot}; umax: {opt.umax!r}.
  */
-#ifndef {P.upper()}_H
-#define {P.upper()}_H
+#ifndef {U}_H
+#define {U}_H
 
-#define {P.upper()}_NX {n}
-#define {P.upper()}_NU {m}
-#define {P.upper()}_NR {r}
-#define {P.upper()}_PERIOD {period!r}
-#define {P.upper()}_UNDEFINED 3
-#define {P.upper()}_NONFINITE 4
+#define {U}_NX {n}
+#define {U}_NU {m}
+#define {U}_NR {r}
+#define {U}_PERIOD {period!r}
+{status_defines(f"{U}_", controller=True)}
+typedef {precision} {P}_real;
 
-typedef {real} {P}_real;
-
-typedef struct {{
-    {P}_real gamma0, gamma1, epsilon;  /* adaptation rates and epsilon of (22) */
-    {P}_real rho0[2];                  /* initial gains */
-}} {P}_params;
-
-typedef struct {{
-    {P}_params par;      /* set by {P}_init; change, then {P}_reset to restart */
-    {P}_real rho[2];     /* adaptive gains rho0_hat, rho1_hat */
-    {P}_real S[{m}];      /* switching function of the last step */
-    int saturated;       /* the last u hit umax */
-    int status;          /* 0, {P.upper()}_UNDEFINED or {P.upper()}_NONFINITE */
-}} {P}_state;
-
-void {P}_init({P}_state *s);
-void {P}_reset({P}_state *s);
-int {P}_step({P}_state *s, const {P}_real *x, {P}_real *u);
-
+{params.typedef()}
+{state.typedef()}
+{_prototypes(P)}
 #endif
 """

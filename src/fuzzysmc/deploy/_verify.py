@@ -1,9 +1,10 @@
 """Closed loops of exported controllers with the engine's plant (verification and benchmarks).
 
-The plant side is the engine's own C (the plant's ``fz_plant``, the disturbance of
-:data:`fuzzysmc.sim._cgen.DISTURBANCE`, the RK4 stages of the engine's loop, written in the same
-order), compiled with the engine's flags, so the only difference from the engine's
-sampled-data loop is who evaluates the law: the exported controller.
+The plant side is the engine's own C (the plant's ``fz_plant``, ``csrc/fz_disturbance.h`` and
+the integrator's stages emitted from its tableau, :func:`fuzzysmc.sim._cgen.stepper_source`),
+compiled with the engine's flags, so the only difference from the engine's sampled-data loop
+is who evaluates the law: the exported controller. The FMU master loop steps the plant FMU
+with the same tableau (:data:`fuzzysmc.sim._integrators.INTEGRATORS`).
 """
 
 from __future__ import annotations
@@ -17,38 +18,12 @@ from ..errors import InputError
 from ..plants import Plant
 from ..sim import Disturbance
 from ..sim._cbuild import load_library
-from ..sim._cgen import DISTURBANCE, IN_FIELDS, PRELUDE, sizes_c, struct_c
+from ..sim._cgen import STEPPER_CDEF, STEPPER_IN, LoopSpec, stepper_source
+from ..sim._disturbance import DisturbanceData
+from ..sim._integrators import get_integrator
 from ..sim._options import steps_per_period
 
 __all__ = ["PlantStepper", "fmu_closed_loop", "disturbance_at"]
-
-#: the fields of the engine's fz_in that its disturbance reads
-_DIST_FIELDS = tuple(f for f in IN_FIELDS if f[0] in (
-    "dsin", "n_sin", "dstep", "n_step", "noise", "n_noise", "noise_hold", "noise_channel"))
-_CDEF = struct_c("fz_in", _DIST_FIELDS) + (
-    "void fzv_rk4(const fz_in *D, double t, double dt, double *x, const double *u, "
-    "const double *p);\n")
-
-_STEPPER = r"""
-/* one RK4 step of the plant with u held, stages as in the engine's fz_run (hold >= 1) */
-void fzv_rk4(const fz_in *D, double t, double dt, double *x, const double *u, const double *p)
-{
-    static const double ca[4] = {0.0, 0.5, 0.5, 1.0};
-    static const double cw[4] = {1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0};
-    double xs[NX], kx[4][NX], kbuf[NX], d[NU], hs[NR];
-    for (int i = 0; i < NR; i++) hs[i] = 0.0;
-    for (int a = 0; a < NU; a++) d[a] = 0.0;
-    for (int s = 0; s < 4; s++) {
-        const double ts = t + ca[s] * dt;
-        for (int a = 0; a < NX; a++) xs[a] = s == 0 ? x[a] : x[a] + ca[s] * dt * kx[s - 1][a];
-        if (s != 2) fz_disturbance(D, ts, hs, d);
-        fz_plant(ts, xs, u, d, p, kbuf);
-        for (int a = 0; a < NX; a++) kx[s][a] = kbuf[a];
-    }
-    for (int a = 0; a < NX; a++)
-        x[a] += dt * (cw[0] * kx[0][a] + cw[1] * kx[1][a] + cw[2] * kx[2][a] + cw[3] * kx[3][a]);
-}
-"""
 
 
 class PlantStepper:
@@ -63,7 +38,8 @@ class PlantStepper:
         Rules of the controller's model (sizes only).
     """
 
-    def __init__(self, plant: Plant, disturbance: Disturbance | None, r: int):
+    def __init__(self, plant: Plant, disturbance: Disturbance | None, r: int,
+                 integrator: str = "rk4"):
         dist = disturbance or Disturbance()
         if dist.sinusoids.size and np.any(dist.sinusoids[:, 1] >= 0):
             raise InputError("rule-weighted disturbances need the controller's grades",
@@ -71,33 +47,24 @@ class PlantStepper:
         if dist.noise_std > 0:
             raise InputError("the stepper has no noise (its realisation is the engine's)",
                              name="disturbance")
-        src = "\n".join(["#include <math.h>", PRELUDE, sizes_c(plant.n, plant.m, r),
-                         struct_c("fz_in", _DIST_FIELDS), DISTURBANCE, plant.c_source(),
-                         _STEPPER])
-        self.lib = load_library(src, what="plant stepper", cdef=_CDEF)
+        spec = LoopSpec(n=plant.n, m=plant.m, r=r, p=0, controller="smc", cdot="none",
+                        switching="sign", grades="", plant=plant.c_source(),
+                        integrator=integrator)
+        self.lib = load_library(stepper_source(spec), what="plant stepper", cdef=STEPPER_CDEF)
         from ..sim._cbuild import ffi
 
-        self.ffi = ffi(_CDEF)
+        self.ffi = ffi(STEPPER_CDEF)
         self.n, self.m = plant.n, plant.m
-        self._keep = [np.ascontiguousarray(a, dtype=float) if np.size(a) else np.zeros(1)
-                      for a in (dist.sinusoids, dist.steps, np.zeros(1))]
-        self.D = self.ffi.new("fz_in *")
-        self.D.dsin = self._ptr(self._keep[0])
-        self.D.n_sin = int(dist.sinusoids.shape[0])
-        self.D.dstep = self._ptr(self._keep[1])
-        self.D.n_step = int(dist.steps.shape[0])
-        self.D.noise = self._ptr(self._keep[2])
-        self.D.n_noise = 1
-        self.D.noise_hold = float(dist.noise_hold)
-        self.D.noise_channel = int(dist.noise_channel)
+        self._D = STEPPER_IN.fill(self.ffi, DisturbanceData.of(dist, 0.0).fields())
+        self.D = self._D.cdata
         self.p = np.ascontiguousarray(plant.param_vector(), dtype=float)
 
     def _ptr(self, a: np.ndarray):
         return self.ffi.cast("double *", self.ffi.from_buffer(a))
 
     def step(self, t: float, dt: float, x: np.ndarray, u: np.ndarray) -> None:
-        """x := x after one RK4 step of dt from t with u held (in place)."""
-        self.lib.fzv_rk4(self.D, t, dt, self._ptr(x), self._ptr(np.ascontiguousarray(u)),
+        """x := x after one integration step of dt from t with u held (in place)."""
+        self.lib.fz_plant_step(self.D, t, dt, self._ptr(x), self._ptr(np.ascontiguousarray(u)),
                          self._ptr(self.p))
 
 
@@ -237,7 +204,7 @@ def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
         pxs = xs.ctypes.data_as(POINTER(fmi2Real))
         der = np.zeros(n)
         pder = der.ctypes.data_as(POINTER(fmi2Real))
-        ca, cw = (0.0, 0.5, 0.5, 1.0), (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+        tab = get_integrator("rk4")
         out_t, out_x, out_u = [], [], []
         u = np.zeros(len(u_in))
         d = np.zeros(len(d_in))
@@ -260,17 +227,17 @@ def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
             if k == steps:
                 break
             kx = []
-            for s in range(4):
-                ts = t + ca[s] * step
-                xs[:] = x if s == 0 else x + ca[s] * step * kx[s - 1]
-                if s != 2:
+            for s in range(tab.stages):
+                ts = t + tab.c[s] * step
+                xs[:] = tab.stage_state(s, x, kx, step)
+                if tab.new_time(s):
                     d = disturbance_at(dist, ts, len(d_in))
                 pl.setTime(ts)
                 pl.setContinuousStates(pxs, n)
                 pl.setReal(u_in + d_in, list(u) + list(d))
                 pl.getDerivatives(pder, n)
                 kx.append(der.copy())
-            x[:] = x + step * (cw[0] * kx[0] + cw[1] * kx[1] + cw[2] * kx[2] + cw[3] * kx[3])
+            x[:] = tab.update(x, kx, step)
     finally:
         for f in live:
             f.terminate()

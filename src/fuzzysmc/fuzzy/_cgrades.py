@@ -36,15 +36,15 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
         Number of rules.
     """
     p = len(premises)
-    lines = [f"static inline int {name}(const double *restrict x, const double *restrict par, "
-             "double *restrict h, double *restrict dh)", "{"]
+    lines = [f"static inline int {name}(const fz_real *restrict x, const fz_real *restrict par, "
+             "fz_real *restrict h, fz_real *restrict dh)", "{"]
     for j, src in enumerate(premises):
-        lines.append(f"    const double z{j} = {src};")
+        lines.append(f"    const fz_real z{j} = {src};")
     for q, kind in enumerate(table.kinds):
-        lines += [f"    double g{q}, gd{q};",
-                  f"    {{ const double *p = par + {N_PARAMS * q}; "
-                  f"const double z = z{table.premise[q]};",
-                  "      double g, dg;",
+        lines += [f"    fz_real g{q}, gd{q};",
+                  f"    {{ const fz_real *p = par + {N_PARAMS * q}; "
+                  f"const fz_real z = z{table.premise[q]};",
+                  "      fz_real g, dg;",
                   "      " + KINDS[kind].c_code.replace("\n", "\n      "),
                   f"      g{q} = g; gd{q} = dg; }}"]
     for i in range(r):
@@ -52,22 +52,22 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
         for j in range(p):
             q = int(table.uidx[i, j])
             neg = bool(table.uneg[i, j])
-            lines.append(f"    const double f{i}_{j} = {'1.0 - ' if neg else ''}g{q};")
-            lines.append(f"    const double fd{i}_{j} = {'-' if neg else ''}gd{q};")
+            lines.append(f"    const fz_real f{i}_{j} = {'FZ_R(1.0) - ' if neg else ''}g{q};")
+            lines.append(f"    const fz_real fd{i}_{j} = {'-' if neg else ''}gd{q};")
             facs.append(f"f{i}_{j}")
-        lines.append(f"    const double w{i} = {' * '.join(facs) if facs else '1.0'};")
+        lines.append(f"    const fz_real w{i} = {' * '.join(facs) if facs else 'FZ_R(1.0)'};")
         for j in range(p):
             others = "".join(f" * f{i}_{k}" for k in range(p) if k != j)
-            lines.append(f"    const double dw{i}_{j} = fd{i}_{j}{others};")
-    lines.append("    const double tot = " + " + ".join(f"w{i}" for i in range(r)) + ";")
-    lines.append("    const double inv = 1.0 / tot;")
+            lines.append(f"    const fz_real dw{i}_{j} = fd{i}_{j}{others};")
+    lines.append("    const fz_real tot = " + " + ".join(f"w{i}" for i in range(r)) + ";")
+    lines.append("    const fz_real inv = FZ_R(1.0) / tot;")
     for i in range(r):
         lines.append(f"    h[{i}] = w{i} * inv;")
     for j in range(p):
-        lines.append(f"    const double dt{j} = " + " + ".join(f"dw{i}_{j}" for i in range(r)) + ";")
+        lines.append(f"    const fz_real dt{j} = " + " + ".join(f"dw{i}_{j}" for i in range(r)) + ";")
         for i in range(r):
             lines.append(f"    dh[{i * p + j}] = (dw{i}_{j} - h[{i}] * dt{j}) * inv;")
     if p == 0:
         lines.append("    (void)dh;")
-    lines += ["    return tot > 0.0;", "}", ""]
+    lines += ["    return tot > FZ_R(0.0);", "}", ""]
     return "\n".join(lines)

@@ -98,16 +98,12 @@ def _sig(z: np.ndarray, a: float, c: float) -> np.ndarray:
 
 
 #: the C twin of :func:`_sig`, part of every generated source (same branch, same operations)
-C_SIGMOID = """static inline double fz_sig(double z, double a, double c)
-{
-    double arg = -a * (z - c);
-    if (arg >= 0.0) {
-        double e = exp(-arg);
-        return e / (1.0 + e);
-    }
-    return 1.0 / (1.0 + exp(arg));
-}
-"""
+def sigmoid_c() -> str:
+    """C of ``fz_sig``, the overflow-free logistic the sigmoid kinds' C calls
+    (``csrc/fz_sigmoid.h``, the C form of :func:`_sig`)."""
+    from .._ccode import fixed_c
+
+    return fixed_c("fz_sigmoid.h")
 
 
 def _ok(*_):
@@ -200,15 +196,15 @@ def _linear_check(lo, hi):
 def _c_trapezoid(feet: str) -> str:
     """C of trapmf with the four corners read as ``feet`` (trimf repeats its peak)."""
     return f"""{{
-    double a = {feet};
-    double up = b > a ? (z - a) / (b - a) : (z >= b ? 1.0 : 0.0);
-    double down = d > c ? (d - z) / (d - c) : (z <= c ? 1.0 : 0.0);
-    double v = up < down ? up : down;
-    v = v < 1.0 ? v : 1.0;
-    g = v > 0.0 ? v : 0.0;
-    dg = 0.0;
-    if (b > a && z >= a && z < b) dg = 1.0 / (b - a);
-    if (d > c && z >= c && z < d) dg = -1.0 / (d - c);
+    fz_real a = {feet};
+    fz_real up = b > a ? (z - a) / (b - a) : (z >= b ? FZ_R(1.0) : FZ_R(0.0));
+    fz_real down = d > c ? (d - z) / (d - c) : (z <= c ? FZ_R(1.0) : FZ_R(0.0));
+    fz_real v = up < down ? up : down;
+    v = v < FZ_R(1.0) ? v : FZ_R(1.0);
+    g = v > FZ_R(0.0) ? v : FZ_R(0.0);
+    dg = FZ_R(0.0);
+    if (b > a && z >= a && z < b) dg = FZ_R(1.0) / (b - a);
+    if (d > c && z >= c && z < d) dg = -FZ_R(1.0) / (d - c);
 }}"""
 
 
@@ -311,24 +307,26 @@ def _ramp_slope(lo, hi, *sides):
 KINDS: dict[str, MembershipKind] = {
     "sigmf": MembershipKind(
         "sigmf", ("a", "c"), _sig, _sigmf_d,
-        "{ double s = fz_sig(z, p[0], p[1]); g = s; dg = p[0] * s * (1.0 - s); }", _ok,
+        "{ fz_real s = fz_sig(z, p[0], p[1]); g = s; dg = p[0] * s * (FZ_R(1.0) - s); }", _ok,
         "1 / (1 + exp(-a (z - c)))", _monotone_bounds(_sig), _sig_slope),
     "psigmf": MembershipKind(
         "psigmf", ("a1", "c1", "a2", "c2"), _psigmf, _psigmf_d,
-        "{ double s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]); g = s1 * s2;"
-        " dg = p[0] * s1 * (1.0 - s1) * s2 + s1 * p[2] * s2 * (1.0 - s2); }", _ok,
+        "{ fz_real s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]); g = s1 * s2;"
+        " dg = p[0] * s1 * (FZ_R(1.0) - s1) * s2 + s1 * p[2] * s2 * (FZ_R(1.0) - s2); }", _ok,
         "sigmf(z; a1, c1) sigmf(z; a2, c2)", _psigmf_bounds, _two_sig_slope),
     "dsigmf": MembershipKind(
         "dsigmf", ("a1", "c1", "a2", "c2"), _dsigmf, _dsigmf_d,
-        "{ double s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]); double raw = s1 - s2;"
-        " double dd = p[0] * s1 * (1.0 - s1) - p[2] * s2 * (1.0 - s2);"
-        " if (raw <= 0.0) { g = 0.0; dg = 0.0; } else if (raw >= 1.0) { g = 1.0; dg = 0.0; }"
+        "{ fz_real s1 = fz_sig(z, p[0], p[1]), s2 = fz_sig(z, p[2], p[3]);"
+        " fz_real raw = s1 - s2;"
+        " fz_real dd = p[0] * s1 * (FZ_R(1.0) - s1) - p[2] * s2 * (FZ_R(1.0) - s2);"
+        " if (raw <= FZ_R(0.0)) { g = FZ_R(0.0); dg = FZ_R(0.0); }"
+        " else if (raw >= FZ_R(1.0)) { g = FZ_R(1.0); dg = FZ_R(0.0); }"
         " else { g = raw; dg = dd; } }", _ok,
         "sigmf(z; a1, c1) - sigmf(z; a2, c2), clipped to [0, 1]", _dsigmf_bounds,
         _two_sig_slope),
     "gaussmf": MembershipKind(
         "gaussmf", ("sigma", "c"), _gaussmf, _gaussmf_d,
-        "{ double e = z - p[1]; g = exp(-(e * e) / (2.0 * p[0] * p[0]));"
+        "{ fz_real e = z - p[1]; g = exp(-(e * e) / (FZ_R(2.0) * p[0] * p[0]));"
         " dg = -e / (p[0] * p[0]) * g; }", _gauss_check, "exp(-(z - c)^2 / (2 sigma^2))",
         _unimodal_bounds(_gaussmf, lambda sigma, c: c), _gauss_slope),
     "trimf": MembershipKind(
@@ -345,8 +343,10 @@ KINDS: dict[str, MembershipKind] = {
         lambda lo, hi, a, b, c, d: _ramp_slope(lo, hi, (a, b), (c, d))),
     "linear": MembershipKind(
         "linear", ("lo", "hi"), _linear, _linear_d,
-        "{ double t = (z - p[0]) / (p[1] - p[0]); g = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);"
-        " dg = (t >= 0.0 && t < 1.0) ? 1.0 / (p[1] - p[0]) : 0.0; }", _linear_check,
+        "{ fz_real t = (z - p[0]) / (p[1] - p[0]);"
+        " g = t < FZ_R(0.0) ? FZ_R(0.0) : (t > FZ_R(1.0) ? FZ_R(1.0) : t);"
+        " dg = (t >= FZ_R(0.0) && t < FZ_R(1.0)) ? FZ_R(1.0) / (p[1] - p[0]) : FZ_R(0.0); }",
+        _linear_check,
         "(z - lo) / (hi - lo) clipped to [0, 1] (the sector-nonlinearity grade)",
         _monotone_bounds(_linear),
         lambda lo, hi, p0, p1: _ramp_slope(lo, hi, (min(p0, p1), max(p0, p1)))),

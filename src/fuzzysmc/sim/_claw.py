@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control._switching import get_switching
-
 __all__ = ["can_unroll", "uses_products", "law_products", "unrolled_law_c"]
 
 
@@ -56,7 +54,7 @@ def law_products(A: np.ndarray, B: np.ndarray, G: np.ndarray, W: np.ndarray) -> 
 
 
 def _sum(terms: list[str]) -> str:
-    return " + ".join(terms) if terms else "0.0"
+    return " + ".join(terms) if terms else "FZ_R(0.0)"
 
 
 class _Lines:
@@ -75,67 +73,67 @@ def _factor(e: _Lines, m: int, f: str) -> None:
     multiplications, and the law solves up to n + 3 right-hand sides).
     """
     if m == 1:
-        e(f"if (!(fabs({f}00) > 0.0)) st = 3;")
-        e(f"const double {f}inv = 1.0 / {f}00;")  # one division, then products
+        e(f"if (!(fabs({f}00) > FZ_R(0.0))) st = FZ_LAW_UNDEFINED;")
+        e(f"const fz_real {f}inv = FZ_R(1.0) / {f}00;")  # one division, then products
         return
-    e(f"const double {f}sc = fmax(fmax(fabs({f}00), fabs({f}01)), fmax(fabs({f}10), fabs({f}11)));")
+    e(f"const fz_real {f}sc = fmax(fmax(fabs({f}00), fabs({f}01)), fmax(fabs({f}10), fabs({f}11)));")
     e(f"const int {f}sw = fabs({f}10) > fabs({f}00);")
-    e(f"const double {f}a00 = {f}sw ? {f}10 : {f}00, {f}a01 = {f}sw ? {f}11 : {f}01;")
-    e(f"const double {f}a10 = {f}sw ? {f}00 : {f}10, {f}a11 = {f}sw ? {f}01 : {f}11;")
-    e(f"if (!(fabs({f}a00) > 1e-14 * {f}sc) || {f}sc == 0.0) st = 3;")
-    e(f"const double {f}l = {f}a10 / {f}a00;")
-    e(f"const double {f}u11 = {f}a11 - {f}l * {f}a01;")
-    e(f"if (!(fabs({f}u11) > 1e-14 * {f}sc)) st = 3;")
-    e(f"const double {f}i00 = 1.0 / {f}a00, {f}i11 = 1.0 / {f}u11;")
+    e(f"const fz_real {f}a00 = {f}sw ? {f}10 : {f}00, {f}a01 = {f}sw ? {f}11 : {f}01;")
+    e(f"const fz_real {f}a10 = {f}sw ? {f}00 : {f}10, {f}a11 = {f}sw ? {f}01 : {f}11;")
+    e(f"if (!(fabs({f}a00) > FZ_R(1e-14) * {f}sc) || {f}sc == FZ_R(0.0)) st = FZ_LAW_UNDEFINED;")
+    e(f"const fz_real {f}l = {f}a10 / {f}a00;")
+    e(f"const fz_real {f}u11 = {f}a11 - {f}l * {f}a01;")
+    e(f"if (!(fabs({f}u11) > FZ_R(1e-14) * {f}sc)) st = FZ_LAW_UNDEFINED;")
+    e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}a00, {f}i11 = FZ_R(1.0) / {f}u11;")
 
 
 def _solve(e: _Lines, m: int, f: str, rhs: list[str], out: list[str]) -> None:
     """``const double out = f^-1 rhs`` with the factors of :func:`_factor`."""
     if m == 1:
-        e(f"const double {out[0]} = ({rhs[0]}) * {f}inv;")
+        e(f"const fz_real {out[0]} = ({rhs[0]}) * {f}inv;")
         return
     tag = out[0]
-    e(f"const double {tag}_r0 = {f}sw ? ({rhs[1]}) : ({rhs[0]});")
-    e(f"const double {tag}_r1 = ({f}sw ? ({rhs[0]}) : ({rhs[1]})) - {f}l * {tag}_r0;")
-    e(f"const double {out[1]} = {tag}_r1 * {f}i11;")
-    e(f"const double {out[0]} = ({tag}_r0 - {f}a01 * {out[1]}) * {f}i00;")
+    e(f"const fz_real {tag}_r0 = {f}sw ? ({rhs[1]}) : ({rhs[0]});")
+    e(f"const fz_real {tag}_r1 = ({f}sw ? ({rhs[0]}) : ({rhs[1]})) - {f}l * {tag}_r0;")
+    e(f"const fz_real {out[1]} = {tag}_r1 * {f}i11;")
+    e(f"const fz_real {out[0]} = ({tag}_r0 - {f}a01 * {out[1]}) * {f}i00;")
 
 
 def _gain(e: _Lines, n: int, m: int) -> None:
     """||x||, ||S||, ||C B|| (spectral; closed form for m = 2) and phi-hat of (22)."""
-    e(f"const double xn = sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])});")
-    e(f"const double Sn = sqrt({_sum([f'S{a} * S{a}' for a in range(m)])});")
+    e(f"const fz_real xn = sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])});")
+    e(f"const fz_real Sn = sqrt({_sum([f'S{a} * S{a}' for a in range(m)])});")
     if m == 1:
-        e("const double cbn = fabs(CB00);")
+        e("const fz_real cbn = fabs(CB00);")
     else:
-        e("const double cbn = 0.5 * (hypot(CB00 + CB11, CB10 - CB01) + hypot(CB00 - CB11, CB01 + CB10));")
-    e("double phi = cbn * (rho[0] + rho[1] * xn) + D->epsilon;")
+        e("const fz_real cbn = FZ_R(0.5) * (hypot(CB00 + CB11, CB10 - CB01)"
+          " + hypot(CB00 - CB11, CB01 + CB10));")
+    e("fz_real phi = cbn * (rho[0] + rho[1] * xn) + D->epsilon;")
 
 
 def _premise_rates(e: _Lines, n: int, r: int, p: int) -> None:
     """z' = Z x and h_i' = sum_j (dh_i/dz_j) z_j' (the C'x term of (24)-(25))."""
     for j in range(p):
-        e(f"const double zd{j} = {_sum([f'Z[{j * n + b}] * x[{b}]' for b in range(n)])};")
+        e(f"const fz_real zd{j} = {_sum([f'Z[{j * n + b}] * x[{b}]' for b in range(n)])};")
     for i in range(r):
-        e(f"const double hd{i} = {_sum([f'dh[{i * p + j}] * zd{j}' for j in range(p)])};")
+        e(f"const fz_real hd{i} = {_sum([f'dh[{i * p + j}] * zd{j}' for j in range(p)])};")
 
 
-def _switch_and_adapt(e: _Lines, m: int, switching: str) -> None:
-    """u = -(C B)^-1 (v + phi sw(S)) with saturation, and the adaptive laws (22)."""
-    sw = get_switching(switching).c_expr
-    e("const double w = D->boundary_layer; (void)w;")
+def _switch_and_adapt(e: _Lines, m: int) -> None:
+    """u = -(C B)^-1 (v + phi sw(S)) with saturation, and the adaptive laws (22); the
+    switching function is the unit's ``FZ_SWITCH`` (:func:`fuzzysmc.sim._cgen.switch_c`)."""
     for a in range(m):
-        e(f"{{ const double s = S{a}; v{a} += phi * {sw}; }}")
+        e(f"v{a} += phi * FZ_SWITCH(S{a}, D->boundary_layer);")
     _factor(e, m, "CB")
     _solve(e, m, "CB", [f"v{a}" for a in range(m)], [f"zz{a}" for a in range(m)])
     e("*sat = 0;")
     for a in range(m):
-        e(f"{{ double ua = -zz{a}; if (ua > D->umax || ua < -D->umax) {{ *sat = 1; "
+        e(f"{{ fz_real ua = -zz{a}; if (ua > D->umax || ua < -D->umax) {{ *sat = 1; "
           f"ua = fmin(fmax(ua, -D->umax), D->umax); }} u[{a}] = ua; }}")
     e("if (Sn > D->deadzone) { rhod[0] = D->gamma0 * Sn * cbn; rhod[1] = D->gamma1 * Sn * cbn * xn; }")
-    e("else { rhod[0] = 0.0; rhod[1] = 0.0; }")
+    e("else { rhod[0] = FZ_R(0.0); rhod[1] = FZ_R(0.0); }")
     e("for (int k = 0; k < 2; k++) { rhod[k] -= D->leakage * rho[k]; "
-      "if (rho[k] >= D->rho_max && rhod[k] > 0.0) rhod[k] = 0.0; }")
+      "if (rho[k] >= D->rho_max && rhod[k] > FZ_R(0.0)) rhod[k] = FZ_R(0.0); }")
     e("return st;")
 
 
@@ -150,22 +148,22 @@ def _products(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
             for c in range(cols):
                 terms = [f"{weights}{i}_{j} * PC[{base + ((i * r + j) * m + a) * cols + c}]"
                          for i in range(r) for j in range(r)]
-                e(f"const double {name}{a}{c} = {_sum(terms)};")
+                e(f"const fz_real {name}{a}{c} = {_sum(terms)};")
 
     for i in range(r):
         for j in range(r):
-            e(f"const double hh{i}_{j} = h{i} * h{j};")
+            e(f"const fz_real hh{i}_{j} = h{i} * h{j};")
         for a in range(m):
-            e(f"const double yx{i}_{a} = "
+            e(f"const fz_real yx{i}_{a} = "
               f"{_sum([f'PC[{(i * m + a) * n + b}] * x[{b}]' for b in range(n)])};")
     for a in range(m):
-        e(f"const double Yx{a} = {_sum([f'h{i} * yx{i}_{a}' for i in range(r)])};")
+        e(f"const fz_real Yx{a} = {_sum([f'h{i} * yx{i}_{a}' for i in range(r)])};")
         terms = []
         for i in range(r):
             for j in range(r):
                 row = oYA + ((i * r + j) * m + a) * n
                 terms.append(f"hh{i}_{j} * ({_sum([f'PC[{row + b}] * x[{b}]' for b in range(n)])})")
-        e(f"const double YAx{a} = {_sum(terms)};")
+        e(f"const fz_real YAx{a} = {_sum(terms)};")
     pair_sum("M", oMP, m)
     pair_sum("YB", oYB, m)
     _factor(e, m, "M")
@@ -175,14 +173,14 @@ def _products(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
         _solve(e, m, "M", [f"YB{a}{c}" for a in range(m)], [f"CB{a}{c}" for a in range(m)])
     for a in range(m):
         e(f"S[{a}] = S{a};")
-        e(f"double v{a} = v0{a};")
+        e(f"fz_real v{a} = v0{a};")
     _gain(e, n, m)
     if cdot == "exact":
         # C'x = M^-1 (B'^T W x - M' S), B' = sum h_i' B_i, M' = sum (h_i' h_j + h_i h_j') MP_ij
         _premise_rates(e, n, r, p)
         for i in range(r):
             for j in range(r):
-                e(f"const double hp{i}_{j} = hd{i} * h{j} + h{i} * hd{j};")
+                e(f"const fz_real hp{i}_{j} = hd{i} * h{j} + h{i} * hd{j};")
         pair_sum("dM", oMP, m, weights="hp")
         rhs = [_sum([f"hd{i} * yx{i}_{a}" for i in range(r)]) + " - ("
                + _sum([f"dM{a}{c} * S{c}" for c in range(m)]) + ")" for a in range(m)]
@@ -196,54 +194,54 @@ def _blended(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
     hs = [f"h{i}" for i in range(r)]
     for a in range(n):
         for b in range(n):
-            e(f"const double Ah{a}_{b} = "
+            e(f"const fz_real Ah{a}_{b} = "
               f"{_sum([f'{hs[i]} * A[{(i * n + a) * n + b}]' for i in range(r)])};")
         for b in range(m):
-            e(f"const double Bh{a}_{b} = "
+            e(f"const fz_real Bh{a}_{b} = "
               f"{_sum([f'{hs[i]} * B[{(i * n + a) * m + b}]' for i in range(r)])};")
     for a in range(n):
         for b in range(m):
-            e(f"const double GB{a}_{b} = {_sum([f'G[{a * n + k}] * Bh{k}_{b}' for k in range(n)])};")
+            e(f"const fz_real GB{a}_{b} = {_sum([f'G[{a * n + k}] * Bh{k}_{b}' for k in range(n)])};")
     for a in range(m):
         for b in range(m):
-            e(f"const double M{a}{b} = {_sum([f'Bh{k}_{a} * GB{k}_{b}' for k in range(n)])};")
+            e(f"const fz_real M{a}{b} = {_sum([f'Bh{k}_{a} * GB{k}_{b}' for k in range(n)])};")
     _factor(e, m, "M")
     for b in range(n):
         rhs = [_sum([f"Bh{k}_{a} * W[{k * n + b}]" for k in range(n)]) for a in range(m)]
         _solve(e, m, "M", rhs, [f"C{a}_{b}" for a in range(m)])
     for a in range(n):
-        e(f"const double Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])};")
+        e(f"const fz_real Ax{a} = {_sum([f'Ah{a}_{b} * x[{b}]' for b in range(n)])};")
     for a in range(m):
-        e(f"const double S{a} = {_sum([f'C{a}_{b} * x[{b}]' for b in range(n)])};")
+        e(f"const fz_real S{a} = {_sum([f'C{a}_{b} * x[{b}]' for b in range(n)])};")
         e(f"S[{a}] = S{a};")
-        e(f"double v{a} = {_sum([f'C{a}_{b} * Ax{b}' for b in range(n)])};")
+        e(f"fz_real v{a} = {_sum([f'C{a}_{b} * Ax{b}' for b in range(n)])};")
         for b in range(m):
-            e(f"const double CB{a}{b} = {_sum([f'C{a}_{k} * Bh{k}_{b}' for k in range(n)])};")
+            e(f"const fz_real CB{a}{b} = {_sum([f'C{a}_{k} * Bh{k}_{b}' for k in range(n)])};")
     _gain(e, n, m)
     if cdot != "none":
         _premise_rates(e, n, r, p)
     if cdot == "exact":
         for a in range(n):
             for b in range(m):
-                e(f"const double dB{a}_{b} = "
+                e(f"const fz_real dB{a}_{b} = "
                   f"{_sum([f'hd{i} * B[{(i * n + a) * m + b}]' for i in range(r)])};")
         for a in range(m):
             for b in range(m):
-                e(f"const double dM{a}{b} = " + _sum(
+                e(f"const fz_real dM{a}{b} = " + _sum(
                     [f"dB{k}_{a} * GB{k}_{b} + GB{k}_{a} * dB{k}_{b}" for k in range(n)]) + ";")
         for a in range(n):
-            e(f"const double Wx{a} = {_sum([f'W[{a * n + b}] * x[{b}]' for b in range(n)])};")
+            e(f"const fz_real Wx{a} = {_sum([f'W[{a * n + b}] * x[{b}]' for b in range(n)])};")
         rhs = [_sum([f"dB{k}_{a} * Wx{k}" for k in range(n)]) + " - ("
                + _sum([f"dM{a}{b} * S{b}" for b in range(m)]) + ")" for a in range(m)]
         _solve(e, m, "M", rhs, [f"q{a}" for a in range(m)])
         for a in range(m):
             e(f"v{a} += q{a};")
     elif cdot == "robust":
-        e("double nn2 = 0.0;")
+        e("fz_real nn2 = FZ_R(0.0);")
         for i in range(r):
             for a in range(m):
                 for b in range(m):
-                    e(f"const double D{i}_{a}{b} = " + _sum(
+                    e(f"const fz_real D{i}_{a}{b} = " + _sum(
                         [f"B[{(i * n + k) * m + a}] * GB{k}_{b} + GB{k}_{a} * B[{(i * n + k) * m + b}]"
                          for k in range(n)]) + ";")
             for b in range(n):
@@ -256,22 +254,23 @@ def _blended(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
         e(f"phi += sqrt(nn2) * sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn;")
 
 
-def unrolled_law_c(n: int, m: int, r: int, p: int, cdot: str, switching: str) -> str:
+def unrolled_law_c(n: int, m: int, r: int, p: int, cdot: str) -> str:
     """C of ``fz_law`` written out (module docstring); same signature as the looping form."""
     e = _Lines()
-    e("int st = fz_grades(x, D->upar, h, dh) ? 0 : 3;")
-    e("const double *A = D->A, *B = D->B, *G = D->G, *W = D->W, *Z = D->Z, *PC = D->PC;")
+    e("int st = fz_grades(x, D->upar, h, dh) ? FZ_OK : FZ_LAW_UNDEFINED;")
+    e("const fz_real *A = D->A, *B = D->B, *G = D->G, *W = D->W, *Z = D->Z, *PC = D->PC;")
     e("(void)A; (void)B; (void)G; (void)W; (void)Z; (void)PC;")
     for i in range(r):
-        e(f"const double h{i} = h[{i}];")
+        e(f"const fz_real h{i} = h[{i}];")
     if uses_products(n, m, r, "smc", cdot):
         _products(e, n, m, r, p, cdot)
     else:
         _blended(e, n, m, r, p, cdot)
-    _switch_and_adapt(e, m, switching)
+    _switch_and_adapt(e, m)
     head = ("/* Law (21) with adaptive laws (22) and the C'x term of (24)-(25), written out. */\n"
-            "static FZ_INLINE int fz_law(const fz_in *restrict D, const double *restrict x,\n"
-            "                  const double *restrict rho, double *restrict u,\n"
-            "                  double *restrict rhod, double *restrict S, double *restrict h,\n"
-            "                  double *restrict dh, int *restrict sat)\n{\n")
+            "static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,\n"
+            "                            const fz_real *restrict rho, fz_real *restrict u,\n"
+            "                            fz_real *restrict rhod, fz_real *restrict S,\n"
+            "                            fz_real *restrict h, fz_real *restrict dh,\n"
+            "                            int *restrict sat)\n{\n")
     return head + "\n".join(e.lines) + "\n}\n"

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Disturbance", "PRESETS", "preset_sinusoids", "preset_disturbance"]
+__all__ = ["Disturbance", "DisturbanceData", "PRESETS", "preset_sinusoids", "preset_disturbance"]
 
 PRESETS = ("paper-input", "paper-rulewise", "none")
 
@@ -91,6 +91,58 @@ class Disturbance:
             "noise": {"std": self.noise_std, "hold": self.noise_hold, "seed": self.noise_seed,
                       "channel": self.noise_channel},
         }
+
+
+@dataclass(frozen=True, eq=False)
+class DisturbanceData:
+    """One realisation of a :class:`Disturbance`, as the compiled loop reads it.
+
+    Attributes
+    ----------
+    sinusoids : ndarray (K, 5)
+        Rows (channel, rule or -1, amplitude, omega, phase).
+    steps : ndarray (L, 3)
+        Rows (channel, time, amplitude).
+    noise : ndarray (N,)
+        The held noise values (one zero: no noise).
+    hold : float
+        Hold time of a noise value (s).
+    channel : int
+        Input channel of the noise.
+    """
+
+    sinusoids: np.ndarray
+    steps: np.ndarray
+    noise: np.ndarray
+    hold: float
+    channel: int
+
+    @classmethod
+    def of(cls, dist: Disturbance, horizon: float) -> DisturbanceData:
+        """The realisation of ``dist`` over [0, horizon] (its seeded noise)."""
+        return cls(np.ascontiguousarray(dist.sinusoids, dtype=float),
+                   np.ascontiguousarray(dist.steps, dtype=float), dist.noise_samples(horizon),
+                   float(dist.noise_hold), int(dist.noise_channel))
+
+    def replace(self, *, sinusoids=None, noise=None) -> DisturbanceData:
+        """The same realisation with other sinusoids or noise values (a campaign's draw)."""
+        return DisturbanceData(
+            self.sinusoids if sinusoids is None else np.ascontiguousarray(sinusoids, float),
+            self.steps, self.noise if noise is None else np.asarray(noise, dtype=float),
+            self.hold, self.channel)
+
+    @property
+    def rule_weighted(self) -> bool:
+        """A sinusoid weighted by a rule's grade: the loop needs the grades at every stage."""
+        return bool(self.sinusoids.size and np.any(self.sinusoids[:, 1] >= 0))
+
+    def fields(self) -> dict:
+        """The values of the disturbance fields of ``fz_in``
+        (:data:`fuzzysmc.sim._cgen.DISTURBANCE_FIELDS`)."""
+        return {"dsin": self.sinusoids, "n_sin": self.sinusoids.shape[0],
+                "dstep": self.steps, "n_step": self.steps.shape[0],
+                "noise": self.noise, "n_noise": self.noise.shape[0],
+                "noise_hold": self.hold, "noise_channel": self.channel}
 
 
 def preset_sinusoids(name: str, r: int) -> list[list[float]]:

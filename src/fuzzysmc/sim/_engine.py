@@ -27,12 +27,13 @@ from ..plants._base import Plant
 from ..plants._ts_plant import TSPlant
 from ._cbuild import NoCompilerError, load_library
 from ._cbuild import ffi as cffi_ffi
-from ._cgen import STATUS, LoopSpec, render
+from ._cgen import CDEF, FZ_IN, FZ_OUT, LAW_FIELDS, LoopSpec, render
 from ._claw import law_products, uses_products
-from ._disturbance import Disturbance
+from ._disturbance import Disturbance, DisturbanceData
 from ._metrics import metrics_from_kernel, region_metrics
 from ._options import SimulationOptions, record_every, steps_per_period
 from ._result import SimulationResult
+from ._status import Status
 
 log = logging.getLogger(__name__)
 
@@ -154,16 +155,15 @@ class Loop:
 
     spec: LoopSpec
     lib: object  # the cffi library exporting fz_run
-    arrays: dict  # name -> contiguous float64 array, for the pointer fields of fz_in
-    options: dict  # name -> value, for the scalar fields of fz_in
+    law: dict  # the law's fields of fz_in (LAW_FIELDS) -> their values
     plant_p: np.ndarray
-    dist: tuple  # (sinusoids (K, 5), steps (L, 3), noise, hold, channel)
+    dist: DisturbanceData
     x0: np.ndarray
     rho0: np.ndarray
     dt: float
     n_steps: int
-    method: int
     hold_steps: int  # 0: the law at every RK4 stage; k >= 1: the law held over k steps
+    sample_period: float  # T (s) of a sampled-data controller (0: continuous)
     record_every: int
     divergence_bound: float
     band: float
@@ -179,9 +179,9 @@ class Loop:
 
 
 def loop_spec(plant: Plant | None, controller: ControllerSpec, *,
-              unroll: bool | None = None) -> LoopSpec:
-    """The compile-time structure of the loop (plant, controller model, law options); without a
-    plant, the law alone (an exported controller)."""
+              unroll: bool | None = None, integrator: str = "rk4") -> LoopSpec:
+    """The compile-time structure of the loop (plant, controller model, law options,
+    integrator); without a plant, the law alone (an exported controller)."""
     model = controller.model
     opt = controller.options
     table = model.grade_table()
@@ -192,6 +192,7 @@ def loop_spec(plant: Plant | None, controller: ControllerSpec, *,
         switching=opt.switching,
         grades=grades_c("fz_grades", table, premise_sources(model), model.r),
         plant=plant.c_source() if plant is not None else "", unroll=unroll,
+        integrator=integrator,
     )
 
 
@@ -240,19 +241,14 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
                 f"sample period {opt.sample_period:g} s is not a whole multiple of the step "
                 f"{dt:g} s", name="sample_period", owner="ControllerOptions")
     is_smc = controller.kind == "smc"
-    dist = disturbance or Disturbance()
-    noise = dist.noise_samples(sim.horizon)
-    spec = loop_spec(plant, controller, unroll=unroll)
-    lib = load_library(render(spec))
-    arrays, options = law_data(controller, spec)
+    spec = loop_spec(plant, controller, unroll=unroll, integrator=sim.method)
+    lib = load_library(render(spec), cdef=CDEF)
     return Loop(
-        spec=spec, lib=lib, arrays=arrays, options=options,
+        spec=spec, lib=lib, law=law_data(controller, spec),
         plant_p=np.ascontiguousarray(plant.param_vector(), dtype=float),
-        dist=(np.ascontiguousarray(dist.sinusoids, dtype=float),
-              np.ascontiguousarray(dist.steps, dtype=float), noise, float(dist.noise_hold),
-              int(dist.noise_channel)),
+        dist=DisturbanceData.of(disturbance or Disturbance(), sim.horizon),
         x0=x0, rho0=np.array(opt.rho0, dtype=float), dt=dt, n_steps=sim.n_steps,
-        method=0 if sim.method == "rk4" else 1, hold_steps=hold,
+        hold_steps=hold, sample_period=float(opt.sample_period),
         record_every=record_every(sim, model.n, model.m, model.r),
         divergence_bound=float(sim.divergence_bound),
         band=float(sim.reaching_band), settle_fraction=float(sim.settling_fraction),
@@ -263,9 +259,10 @@ def prepare(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpti
     )
 
 
-def law_data(controller: ControllerSpec, spec: LoopSpec) -> tuple[dict, dict]:
-    """The data the generated law reads: arrays (A, B, G, W, Z, K, PC, upar) and the scalar
-    options, by their ``fz_in`` field names (the engine's and the exported controllers')."""
+def law_data(controller: ControllerSpec, spec: LoopSpec) -> dict:
+    """The data the generated law reads, by their ``fz_in`` field names
+    (:data:`~fuzzysmc.sim._cgen.LAW_FIELDS`: the arrays A, B, G, W, Z, K, PC, upar and the
+    controller options), for the engine and the exported controllers."""
     model, opt = controller.model, controller.options
     is_smc = controller.kind == "smc"
     Z = require_premise_rates(model, opt.cdot) if is_smc else np.zeros((model.p, model.n))
@@ -278,92 +275,63 @@ def law_data(controller: ControllerSpec, spec: LoopSpec) -> tuple[dict, dict]:
         "A": model.A, "B": model.B, "G": controller.G, "W": controller.W, "Z": Z,
         "K": controller.K, "PC": products, "upar": model.grade_table().params,
     }
-    arrays = {k: np.ascontiguousarray(v, dtype=float) for k, v in arrays.items()}
-    return arrays, {k: float(getattr(opt, k)) for k in _FLOAT_OPTIONS}
-
-
-#: the controller options that are scalar fields of fz_in (same names)
-_FLOAT_OPTIONS = ("gamma0", "gamma1", "epsilon", "boundary_layer", "deadzone", "leakage",
-                  "rho_max", "umax", "sample_period")
+    data = {k: np.ascontiguousarray(v, dtype=float) for k, v in arrays.items()}
+    data.update({k: float(getattr(opt, k)) for k in LAW_FIELDS if k not in arrays})
+    return data
 
 
 def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None = None,
-        dist: tuple | None = None) -> SimulationResult:
+        dist: DisturbanceData | None = None) -> SimulationResult:
     """Integrate a prepared loop (optionally with other plant parameters, x0 or disturbance).
 
-    A replacement ``dist`` is the tuple of :class:`Loop`.dist with other values: any
-    sinusoids, steps and noise (the compiled code reads them as data).
+    A replacement ``dist`` is :attr:`Loop.dist` with other values (any sinusoids, steps and
+    noise: the compiled code reads them as data).
     """
-    ffi = cffi_ffi()
-    p = loop.plant_p if plant_p is None else np.ascontiguousarray(plant_p, dtype=float)
+    ffi = cffi_ffi(CDEF)
     x0v = loop.x0 if x0 is None else np.ascontiguousarray(x0, dtype=float)
-    dsin, dstep, noise, nhold, nch = loop.dist if dist is None else dist
-    # a rule-weighted sinusoid (rule column >= 0) needs the grades at every stage
-    need_h = bool(np.any(np.asarray(dsin)[:, 1] >= 0)) if np.size(dsin) else False
+    dist = loop.dist if dist is None else dist
     n_rec = loop.n_steps // loop.record_every + 1
     out_arrays = {"t": np.zeros(n_rec), "x": np.zeros((n_rec, loop.n)),
                   "u": np.zeros((n_rec, loop.m)), "S": np.zeros((n_rec, loop.m)),
                   "rho": np.zeros((n_rec, 2)), "h": np.zeros((n_rec, loop.r)),
                   "metrics": np.zeros(8)}
-    keep = []  # the buffers stay alive while C reads them
-
-    def ptr(a):
-        a = np.ascontiguousarray(a, dtype=float)
-        if a.size == 0:
-            a = np.zeros(1)
-        keep.append(a)
-        return ffi.cast("double *", ffi.from_buffer(a))
-
-    D = ffi.new("fz_in *")
-    for name, arr in loop.arrays.items():
-        setattr(D, name, ptr(arr))
-    for name, value in loop.options.items():
-        setattr(D, name, value)
-    D.plant_p = ptr(p)
-    D.dsin, D.n_sin = ptr(dsin), int(np.asarray(dsin).shape[0])
-    D.dstep, D.n_step = ptr(dstep), int(np.asarray(dstep).shape[0])
-    D.noise, D.n_noise = ptr(noise), int(np.asarray(noise).shape[0])
-    D.noise_hold, D.noise_channel, D.need_h = float(nhold), int(nch), int(bool(need_h))
-    D.x0, D.rho0 = ptr(x0v), ptr(loop.rho0)
-    D.dt, D.n_steps, D.method = loop.dt, loop.n_steps, loop.method
-    D.hold_steps, D.record_every = loop.hold_steps, loop.record_every
-    D.divergence_bound, D.band = loop.divergence_bound, loop.band
-    D.settle_level = loop.settle_fraction * float(np.linalg.norm(x0v))
-    O = ffi.new("fz_out *")
-    for name, arr in out_arrays.items():
-        setattr(O, name, ffi.cast("double *", ffi.from_buffer(arr)))
-    loop.lib.fz_run(D, O)
-    return _result(loop, int(O.status), int(O.n_records), float(O.t_event), int(O.steps),
-                   out_arrays)
+    D = FZ_IN.fill(ffi, {
+        **loop.law, **dist.fields(),
+        "plant_p": loop.plant_p if plant_p is None else plant_p,
+        "sample_period": loop.sample_period, "need_h": dist.rule_weighted,
+        "x0": x0v, "rho0": loop.rho0, "dt": loop.dt, "n_steps": loop.n_steps,
+        "hold_steps": loop.hold_steps, "record_every": loop.record_every,
+        "divergence_bound": loop.divergence_bound, "band": loop.band,
+        "settle_level": loop.settle_fraction * float(np.linalg.norm(x0v)),
+    })
+    O = FZ_OUT.fill(ffi, {**out_arrays, "n_records": 0, "steps": 0, "t_event": 0.0,
+                          "status": 0})
+    loop.lib.fz_run(D.cdata, O.cdata)
+    out = O.cdata
+    return _result(loop, Status(out.status), int(out.n_records), float(out.t_event),
+                   int(out.steps), {k: O.arrays[i] for i, k in enumerate(out_arrays)})
 
 
-def _result(loop, status, count, t_event, steps, out):
-    name = STATUS[status]
-    if status == 0:
-        message = f"completed {loop.n_steps} steps to t = {loop.n_steps * loop.dt:g} s"
-    elif status == 1:
-        message = f"state not finite at t = {t_event:.6g} s"
-    elif status == 2:
-        message = f"max |x_i| exceeded the bound {loop.divergence_bound:g} at t = {t_event:.6g} s"
-    else:
-        message = (f"controller undefined at t = {t_event:.6g} s "
-                   "(C(h) B(h) singular or every rule weight zero)")
+def _result(loop, status: Status, count, t_event, steps, out):
+    message = status.message(t=t_event, steps=loop.n_steps, horizon=loop.n_steps * loop.dt,
+                             bound=loop.divergence_bound)
     x_out, rho_out = out["x"], out["rho"]
     x_last = x_out[count - 1] if count else loop.x0
     rho_last = rho_out[count - 1] if count else loop.rho0
-    t_end = loop.n_steps * loop.dt if status == 0 else t_event
+    completed = status is Status.OK
+    t_end = loop.n_steps * loop.dt if completed else t_event
     updates = steps // max(loop.hold_steps, 1) + 1
     metrics = metrics_from_kernel(out["metrics"], x_final=x_last, rho_final=rho_last, t_end=t_end,
-                                  dt=loop.dt, completed=status == 0, is_smc=loop.is_smc,
+                                  dt=loop.dt, completed=completed, is_smc=loop.is_smc,
                                   updates=updates)
     metrics.update(region_metrics(out["t"][:count], x_out[:count], loop.model, t_end))
     sn, su, iname, iu = loop.names
     return SimulationResult(
         t=out["t"][:count], x=x_out[:count], u=out["u"][:count], S=out["S"][:count],
-        rho=rho_out[:count], h=out["h"][:count], status=name, message=message, t_end=t_end,
-        metrics=metrics, label=loop.label, state_names=tuple(sn), state_units=tuple(su),
-        input_names=tuple(iname), input_units=tuple(iu), info={"steps": steps, "dt": loop.dt},
-        design_verdict=loop.verdict,
+        rho=rho_out[:count], h=out["h"][:count], status=status.outcome, message=message,
+        t_end=t_end, metrics=metrics, label=loop.label, state_names=tuple(sn),
+        state_units=tuple(su), input_names=tuple(iname), input_units=tuple(iu),
+        info={"steps": steps, "dt": loop.dt}, design_verdict=loop.verdict,
     )
 
 

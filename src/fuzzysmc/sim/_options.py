@@ -6,10 +6,9 @@ from dataclasses import dataclass
 
 from .._options import check_fields, documented, option
 from ..errors import InputError
+from ._integrators import INTEGRATORS
 
-__all__ = ["SimulationOptions", "METHODS", "record_every", "check_memory", "steps_per_period"]
-
-METHODS = ("rk4", "euler")
+__all__ = ["SimulationOptions", "record_every", "check_memory", "steps_per_period"]
 
 
 @documented
@@ -23,7 +22,8 @@ class SimulationOptions:
     horizon: float = option(10.0, "Final time.", unit="s", low=0.0, low_open=True)
     step: float = option(1e-4, "Integration step (the default keeps the sgn(S) chattering of "
                          "the paper's loop small).", unit="s", low=0.0, low_open=True)
-    method: str = option("rk4", "Fixed-step integrator.", choices=METHODS)
+    method: str = option("rk4", "Fixed-step integrator (a Butcher tableau of "
+                         "fuzzysmc.sim.INTEGRATORS).", choices=tuple(INTEGRATORS))
     record_every: int = option(10, "Keep every k-th step in the result (metrics are "
                                "accumulated at every step).", low=1)
     divergence_bound: float = option(1e3, "The run stops as diverged when max |x_i| exceeds "

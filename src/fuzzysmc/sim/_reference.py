@@ -3,9 +3,10 @@ the fallback of :func:`fuzzysmc.sim.simulate` on a machine without a C compiler.
 
 It reuses nothing of the compiled kernel: grades come from :class:`TSModel`, the law from
 :class:`fuzzysmc.control._smc.AdaptiveSMCLaw`, the plant from ``plant.f`` and linear algebra
-from :func:`numpy.linalg.solve`. Same algorithm (fixed-step RK4/Euler, controller evaluated at
-every stage for continuous control, held for sampled-data control, whose adaptive gains then
-step at the controller's rate: rho_k+1 = min(rho_k + T rho'_k, rho_max)).
+from :func:`numpy.linalg.solve`. Same algorithm (the same fixed-step Butcher tableau of
+:mod:`fuzzysmc.sim._integrators`, controller evaluated at every stage for continuous control,
+held for sampled-data control, whose adaptive gains then step at the controller's rate: rho_k+1
+= min(rho_k + T rho'_k, rho_max)).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from ..plants._base import Plant
 from ..plants._ts_plant import TSPlant
 from ._disturbance import Disturbance
 from ._engine import ControllerSpec
+from ._integrators import get_integrator
 from ._options import SimulationOptions
 
 __all__ = ["simulate_reference", "reference_result"]
@@ -62,9 +64,7 @@ def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: Simulatio
     rho = np.array(spec.options.rho0, dtype=float)
     out = {k: [] for k in ("t", "x", "u", "S", "rho", "h")}
     held = None
-    rk4 = sim.method == "rk4"
-    a = (0.0, 0.5, 0.5, 1.0)
-    wts = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+    tab = get_integrator(sim.method)
     T = float(spec.options.sample_period)
     rho_next = None
     for k in range(steps + 1):
@@ -81,25 +81,21 @@ def simulate_reference(plant: Plant | None, spec: ControllerSpec, sim: Simulatio
         if k == steps:
             break
         kx, kr = [], []
-        for s in range(4 if rk4 else 1):
-            ts = t + a[s] * dt
+        for s in range(tab.stages):
+            ts = t + tab.c[s] * dt
             if s == 0:
                 xs, rs, ev = x, rho, held
             else:
-                xs = x + a[s] * dt * kx[-1]
-                rs = rho + a[s] * dt * kr[-1]
+                xs = tab.stage_state(s, x, kx, dt)
+                rs = tab.stage_state(s, rho, kr, dt)
                 ev = law(ts, xs, rs) if hold == 0 else held
             h_s = ev.h if hold == 0 else (
                 model.memberships(xs)[0] if s > 0 else held.h)
             d = dist.evaluate(ts, h_s, model.m, noise)
             kx.append(np.asarray(plant.f(ts, xs, ev.u, d), dtype=float))
             kr.append(ev.rho_dot.copy() if hold == 0 else np.zeros(2))
-        if rk4:
-            x = x + dt * sum(w * kk for w, kk in zip(wts, kx, strict=True))
-            rho = rho + dt * sum(w * kk for w, kk in zip(wts, kr, strict=True))
-        else:
-            x = x + dt * kx[0]
-            rho = rho + dt * kr[0]
+        x = tab.update(x, kx, dt)
+        rho = tab.update(rho, kr, dt)
         rho = np.minimum(rho, spec.options.rho_max)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > sim.divergence_bound:
             break

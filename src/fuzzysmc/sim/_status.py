@@ -24,9 +24,9 @@ class Status(enum.IntEnum):
     """
 
     OK = 0
-    NOT_FINITE = 1
-    BOUND_EXCEEDED = 2
-    LAW_UNDEFINED = 3
+    LAW_UNDEFINED = 1
+    NOT_FINITE = 2
+    BOUND_EXCEEDED = 3
 
     @property
     def outcome(self) -> Outcome:
@@ -37,6 +37,11 @@ class Status(enum.IntEnum):
     def meaning(self) -> str:
         """What the code means, as the generated headers document it."""
         return _MEANING[self]
+
+    @property
+    def in_controller(self) -> bool:
+        """Whether an exported controller returns the code (0, 1, 2: contiguous)."""
+        return self is not Status.BOUND_EXCEEDED
 
     @property
     def remedy(self) -> str:
@@ -71,6 +76,8 @@ _REMEDY = {
 }
 
 
-def status_defines(prefix: str = "FZ_") -> str:
-    """``#define <PREFIX>OK 0`` ... for every :class:`Status`, with its meaning."""
-    return "".join(f"#define {prefix}{s.name} {int(s)}  /* {s.meaning} */\n" for s in Status)
+def status_defines(prefix: str = "FZ_", *, controller: bool = False) -> str:
+    """``#define <PREFIX>OK 0`` ... for every :class:`Status` (``controller``: those an
+    exported controller returns), each with its meaning."""
+    return "".join(f"#define {prefix}{s.name} {int(s)}  /* {s.meaning} */\n" for s in Status
+                   if s.in_controller or not controller)

@@ -1,0 +1,104 @@
+/* fz_linalg.h: the small dense linear algebra of law (21) (row-major arrays).
+ *
+ * Needs fz_base.h and the unit's sizes FZ_NX (states), FZ_NU (inputs), FZ_NR (rules),
+ * FZ_NP (premise variables) and FZ_NP1 (= max(FZ_NP, 1), for array sizes).
+ */
+
+/* LU with partial pivoting of the FZ_NU x FZ_NU matrix M in place; 0 when singular (a pivot
+   not above 1e-14 of the largest entry) */
+static inline int fz_lu(fz_real *M, int *piv)
+{
+    fz_real sc = FZ_R(0.0);
+    for (int k = 0; k < FZ_NU * FZ_NU; k++) sc = fmax(sc, fabs(M[k]));
+    int ok = sc > FZ_R(0.0);
+    for (int k = 0; k < FZ_NU; k++) {
+        int best = k;
+        for (int i = k + 1; i < FZ_NU; i++)
+            if (fabs(M[i * FZ_NU + k]) > fabs(M[best * FZ_NU + k])) best = i;
+        piv[k] = best;
+        if (best != k)
+            for (int j = 0; j < FZ_NU; j++) {
+                fz_real tmp = M[k * FZ_NU + j];
+                M[k * FZ_NU + j] = M[best * FZ_NU + j];
+                M[best * FZ_NU + j] = tmp;
+            }
+        if (!(fabs(M[k * FZ_NU + k]) > FZ_R(1e-14) * sc)) ok = 0;
+        for (int i = k + 1; i < FZ_NU; i++) {
+            fz_real l = M[i * FZ_NU + k] / M[k * FZ_NU + k];
+            M[i * FZ_NU + k] = l;
+            for (int j = k + 1; j < FZ_NU; j++) M[i * FZ_NU + j] -= l * M[k * FZ_NU + j];
+        }
+    }
+    return ok;
+}
+
+/* b := LU^-1 b with the factors of fz_lu */
+static inline void fz_solve(const fz_real *LU, const int *piv, fz_real *b)
+{
+    for (int k = 0; k < FZ_NU; k++) {
+        if (piv[k] != k) {
+            fz_real tmp = b[k];
+            b[k] = b[piv[k]];
+            b[piv[k]] = tmp;
+        }
+        for (int i = k + 1; i < FZ_NU; i++) b[i] -= LU[i * FZ_NU + k] * b[k];
+    }
+    for (int k = FZ_NU - 1; k >= 0; k--) {
+        fz_real acc = b[k];
+        for (int j = k + 1; j < FZ_NU; j++) acc -= LU[k * FZ_NU + j] * b[j];
+        b[k] = acc / LU[k * FZ_NU + k];
+    }
+}
+
+/* out = sum_i w_i M_i over the FZ_NR matrices of `size` entries of `stack` (the blends of (2)) */
+static inline void fz_blend(const fz_real *w, const fz_real *stack, int size, fz_real *out)
+{
+    for (int k = 0; k < size; k++) {
+        fz_real acc = FZ_R(0.0);
+        for (int i = 0; i < FZ_NR; i++) acc += w[i] * stack[i * size + k];
+        out[k] = acc;
+    }
+}
+
+/* grade rates h_i' = sum_j dh_i/dz_j z_j' with the premise rates z' = Z x */
+static inline void fz_grade_rates(const fz_real *Z, const fz_real *x, const fz_real *dh,
+                                  fz_real *hd)
+{
+    fz_real zd[FZ_NP1];
+    for (int j = 0; j < FZ_NP; j++) {
+        fz_real acc = FZ_R(0.0);
+        for (int b = 0; b < FZ_NX; b++) acc += Z[j * FZ_NX + b] * x[b];
+        zd[j] = acc;
+    }
+    for (int i = 0; i < FZ_NR; i++) {
+        fz_real acc = FZ_R(0.0);
+        for (int j = 0; j < FZ_NP; j++) acc += dh[i * FZ_NP + j] * zd[j];
+        hd[i] = acc;
+    }
+}
+
+/* dM = dB^T G B + B^T G dB (G symmetric; GB = G B): M = B^T G B differentiated along dB (24) */
+static inline void fz_dM(const fz_real *dB, const fz_real *GB, fz_real *dM)
+{
+    for (int a = 0; a < FZ_NU; a++)
+        for (int b = 0; b < FZ_NU; b++) {
+            fz_real acc = FZ_R(0.0);
+            for (int k = 0; k < FZ_NX; k++)
+                acc += dB[k * FZ_NU + a] * GB[k * FZ_NU + b] + GB[k * FZ_NU + a] * dB[k * FZ_NU + b];
+            dM[a * FZ_NU + b] = acc;
+        }
+}
+
+/* ||M|| of (22): |M| for 1 x 1, the spectral norm in closed form for 2 x 2, Frobenius above */
+static inline fz_real fz_norm(const fz_real *M)
+{
+#if FZ_NU == 1
+    return fabs(M[0]);
+#elif FZ_NU == 2
+    return FZ_R(0.5) * (hypot(M[0] + M[3], M[2] - M[1]) + hypot(M[0] - M[3], M[1] + M[2]));
+#else
+    fz_real acc = FZ_R(0.0);
+    for (int k = 0; k < FZ_NU * FZ_NU; k++) acc += M[k] * M[k];
+    return sqrt(acc);
+#endif
+}

@@ -1,0 +1,11 @@
+/* fz_sigmoid.h: the logistic 1 / (1 + exp(-a (z - c))) that never overflows (sigmf and the
+ * memberships built on it, fuzzysmc.fuzzy._membership). Needs fz_base.h. */
+static inline fz_real fz_sig(fz_real z, fz_real a, fz_real c)
+{
+    fz_real arg = -a * (z - c);
+    if (arg >= FZ_R(0.0)) {
+        fz_real e = exp(-arg);
+        return e / (FZ_R(1.0) + e);
+    }
+    return FZ_R(1.0) / (FZ_R(1.0) + exp(arg));
+}
