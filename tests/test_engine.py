@@ -323,3 +323,23 @@ def test_a_new_switching_function_is_one_registry_entry(paper_config, corrected_
     spec = smc_controller(c.model, corrected_design,
                           replace(c.controller, switching="cubic", boundary_layer=0.05))
     _compare(c.plant, spec, c.simulation, c.disturbance, 600)
+
+
+@pytest.mark.parametrize("seed", [6, 9, 11])
+def test_three_inputs_looping_law_equals_reference(seed):
+    """m = 3: the looping law's LU solves (fz_lu/fz_solve) against numpy.linalg.solve. Before
+    the row interchanges were all applied first (LAPACK getrs order), a pivot swap at the
+    second step mixed up the first step's multipliers: u was wrong for m >= 3 (29 of 40 such
+    random systems; these seeds among them), found by tests/test_csrc.py."""
+    from fuzzysmc.sim._engine import ControllerSpec
+
+    model = random_ts(seed, r=2, n=4, m=3, chain=True)
+    rng = np.random.default_rng(seed)
+    X = np.eye(4) + 0.5 * rng.normal(size=(4, 4))
+    P = np.linalg.inv(X @ X.T)
+    W = np.linalg.inv(np.eye(4) + 0.5 * rng.normal(size=(4, 4)))
+    spec = ControllerSpec("smc", model, P, W, np.zeros((2, 3, 4)),
+                          ControllerOptions(epsilon=0.2, gamma0=0.5, gamma1=0.5, cdot="none",
+                                            switching="sat", boundary_layer=0.5), "m = 3")
+    sim = SimulationOptions(x0=tuple(rng.normal(size=4)), step=1e-3)
+    _compare(None, spec, sim, Disturbance(), 20, utol=1e-9)

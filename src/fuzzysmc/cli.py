@@ -528,9 +528,10 @@ def _cmd_report(args) -> int:
 
         from .campaign import report_basin
 
-        results, code = run_report(cfg, folder.path, progress=progress,
-                                   basin=report_basin if cfg.report.basin else None,
-                                   allow_uncertified=args.allow_uncertified)
+        outcome = run_report(cfg, folder.path, progress=progress,
+                             basin=report_basin if cfg.report.basin else None,
+                             allow_uncertified=args.allow_uncertified)
+    results, code = outcome.results, 0 if outcome.ok else 1
     if results["simulation"].get("status") == "refused":
         print(f"fuzzysmc: refused: {results['simulation']['message']}", file=sys.stderr)
     if args.json:

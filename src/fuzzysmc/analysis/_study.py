@@ -38,7 +38,7 @@ from ._guarantee import smc_set
 from ._report import Document
 from ._report import fmt as _fmt
 
-__all__ = ["PaperSpec", "ReportOptions", "run_report", "build_report",
+__all__ = ["PaperSpec", "ReportOptions", "ReportOutcome", "run_report", "build_report",
            "membership_reading_model"]
 
 
@@ -222,9 +222,25 @@ def _membership_readings(setup, allow_uncertified: bool) -> list[dict]:
     return rows
 
 
+@dataclass(frozen=True)
+class ReportOutcome:
+    """What :func:`run_report` did.
+
+    Attributes
+    ----------
+    results : dict
+        The JSON-ready results (``results.json``).
+    ok : bool
+        Every stage succeeded (the corrected design certified and its simulation run).
+    """
+
+    results: dict
+    ok: bool
+
+
 def run_report(setup, out: Path, *, progress=None, allow_uncertified: bool = False,
-               basin=None) -> tuple[dict, int]:
-    """Run every stage and write every output into ``out``; returns (results, exit code).
+               basin=None) -> ReportOutcome:
+    """Run every stage and write every output into ``out``.
 
     The corrected design is simulated only when certified, or with ``allow_uncertified`` (the
     outputs are then marked). With ``[paper] theorem1`` the paper's surface is simulated too,
@@ -307,7 +323,7 @@ def run_report(setup, out: Path, *, progress=None, allow_uncertified: bool = Fal
     timings["outputs_s"] = time.perf_counter() - t0
     results["timings"] = timings
     write_json_atomic(out / "results.json", results)
-    return results, 0 if ok else 1
+    return ReportOutcome(results, ok)
 
 
 def _simulation_stage(setup, corr, results, stages, allow_uncertified):

@@ -32,17 +32,18 @@ static inline int fz_lu(fz_real *M, int *piv)
     return ok;
 }
 
-/* b := LU^-1 b with the factors of fz_lu */
+/* b := LU^-1 b with the factors of fz_lu (P M = L U, the rows of L swapped with M's): every
+   row interchange first, then L y = P b, then U b = y (LAPACK's getrs order) */
 static inline void fz_solve(const fz_real *LU, const int *piv, fz_real *b)
 {
-    for (int k = 0; k < FZ_NU; k++) {
+    for (int k = 0; k < FZ_NU; k++)
         if (piv[k] != k) {
             fz_real tmp = b[k];
             b[k] = b[piv[k]];
             b[piv[k]] = tmp;
         }
+    for (int k = 0; k < FZ_NU; k++)
         for (int i = k + 1; i < FZ_NU; i++) b[i] -= LU[i * FZ_NU + k] * b[k];
-    }
     for (int k = FZ_NU - 1; k >= 0; k--) {
         fz_real acc = b[k];
         for (int j = k + 1; j < FZ_NU; j++) acc -= LU[k * FZ_NU + j] * b[j];

@@ -327,7 +327,7 @@ def recertify(res: DesignResult) -> DesignResult:
         if res.F is None:
             cert = None
         else:
-            shape = tuple(np.array(a, dtype=float) for a in res.extra.get("shape", ()))
+            shape = res.grade_bounds
             cert = certify_corrected(res.A, res.B, res.X, res.F, alpha=res.alpha,
                                      relaxation=res.relaxation, slacks=res.slacks,
                                      scaling=scaling, cert_tol=opts_tol, grid_resolution=grid,

@@ -338,6 +338,12 @@ class DesignResult:
         """True only when the independent certificate passed."""
         return self.verdict == Verdict.CERTIFIED
 
+    @property
+    def grade_bounds(self) -> tuple[np.ndarray, ...]:
+        """The membership-shape constraints the certificate holds on (rows a with a . h >= 0;
+        empty unless a shape relaxation made the design), stored as ``extra.shape``."""
+        return tuple(np.array(a, dtype=float) for a in self.extra.get("shape", ()))
+
     def to_dict(self, *, timings: bool = True) -> dict:
         """JSON-ready dictionary (matrices as nested lists, non-finite numbers as None)."""
         key = "Q" if self.method == "paper" else "X"

@@ -10,10 +10,17 @@ from ._engine import (
     simulate,
     smc_controller,
 )
+from ._integrators import INTEGRATORS, ButcherTableau, get_integrator
 from ._options import SimulationOptions
 from ._result import TRAJECTORY_FILES, SimulationResult
+from ._status import Outcome, Status
 
 __all__ = [
+    "INTEGRATORS",
+    "ButcherTableau",
+    "get_integrator",
+    "Status",
+    "Outcome",
     "Disturbance",
     "PRESETS",
     "preset_disturbance",

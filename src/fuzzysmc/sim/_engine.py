@@ -113,7 +113,7 @@ def _check_shape_region(model: TSModel, design: DesignResult) -> None:
     """A membership-shape certificate holds on the grades the design's memberships take: it
     proves nothing for a model whose proved grade bounds differ (equality is required: a
     model with tighter bounds would be covered, but is refused too, conservatively)."""
-    stored = design.extra.get("shape") or []
+    stored = design.grade_bounds
     if not stored or not get_relaxation(design.relaxation).needs_shape:
         return
     expected = shape_constraints(model)
