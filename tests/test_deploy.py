@@ -282,3 +282,44 @@ def test_a_refused_forced_export_writes_nothing(tmp_path, capsys):
     assert "would replace fuzzysmc_ctl.c" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["fuzzysmc_ctl.c"]
     assert (out / "fuzzysmc_ctl.c").read_text() == "mine\n"
+
+
+def test_every_plant_fmu_variable_reads_its_value(tmp_path):
+    """der(x) read through fmi2GetReal equals fmi2GetDerivatives at the same time, state and
+    inputs (it read 0 while only y = x was copied to the outputs), and y = x."""
+    pytest.importorskip("fmpy")
+    from ctypes import POINTER
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model, fmi2Real
+
+    from fuzzysmc.deploy import plant_fmu
+
+    cfg = load_config(PAPER_TOML)
+    path = tmp_path / "p.fmu"
+    path.write_bytes(plant_fmu(cfg.plant, model_id="p", x0=cfg.simulation.x0))
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    names = cfg.plant.state_names
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)), instanceName="p",
+                    modelIdentifier=md.modelExchange.modelIdentifier)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.enterContinuousTimeMode()
+    x = np.array([0.3, -0.2, 0.1, 0.4])
+    fmu.setContinuousStates(x.ctypes.data_as(POINTER(fmi2Real)), x.size)
+    fmu.setReal([vr[cfg.plant.input_names[0]]], [2.5])
+    fmu.setTime(0.25)
+    der = np.zeros(x.size)
+    fmu.getDerivatives(der.ctypes.data_as(POINTER(fmi2Real)), der.size)
+    read = np.array(fmu.getReal([vr[f"der({s})"] for s in names]))
+    y = np.array(fmu.getReal([vr[f"y_{s}"] for s in names]))
+    fmu.terminate()
+    fmu.freeInstance()
+    assert np.all(der != 0.0) or np.count_nonzero(der) >= 2
+    np.testing.assert_array_equal(read, der)
+    np.testing.assert_array_equal(y, x)
+    f = np.asarray(cfg.plant.f(0.25, x, np.array([2.5]), np.zeros(1)), dtype=float)
+    np.testing.assert_allclose(der, f, rtol=1e-12, atol=1e-14)  # the plant's own equations
