@@ -132,7 +132,7 @@ def test_inf_only_where_declared():
 
 
 def test_a_registry_entry_added_later_is_accepted(monkeypatch):
-    """Choices given by a registry are read at check time (docs/extending.md)."""
+    """Choices given by a registry are read at check time (docs/architecture.md)."""
     entry = Switching("cubic", lambda S, w: S**3, "(s * s * s)", "S^3")
     monkeypatch.setitem(SWITCHING, "cubic", entry)
     assert ControllerOptions(switching="cubic").switching == "cubic"

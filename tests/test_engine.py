@@ -312,12 +312,13 @@ def test_without_a_compiler_simulate_falls_back_to_the_reference(paper_config, c
 
 def test_a_new_switching_function_is_one_registry_entry(paper_config, corrected_design,
                                                          monkeypatch):
-    # docs/extending.md: the cubic boundary layer, added as one entry, runs in the compiled
+    # docs/architecture.md: the cubic boundary layer, added as one entry, runs in the compiled
     # engine and agrees with the NumPy reference law
     from fuzzysmc.control._switching import SWITCHING, Switching
 
     entry = Switching("cubic", lambda S, w: np.clip(np.asarray(S) / w, -1, 1) ** 3,
-                      "pow(fmin(fmax(s / w, -1.0), 1.0), 3)", "sat(S / boundary_layer)^3")
+                      "pow(fmin(fmax(s / w, -FZ_R(1.0)), FZ_R(1.0)), 3)",
+                      "sat(S / boundary_layer)^3")
     monkeypatch.setitem(SWITCHING, "cubic", entry)
     c = paper_config
     spec = smc_controller(c.model, corrected_design,

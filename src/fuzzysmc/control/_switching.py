@@ -4,7 +4,7 @@
 form (the reference law, :mod:`fuzzysmc.control._smc`), its C expression (the compiled engine and
 the exported controllers, :mod:`fuzzysmc.sim._cgen`) and a docs line. An unknown
 name fails at configuration time with the list of valid ones. Adding one is one entry plus its
-tests (docs/extending.md).
+tests (docs/architecture.md).
 """
 
 from __future__ import annotations

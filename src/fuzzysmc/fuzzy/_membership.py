@@ -5,7 +5,7 @@ the parameter names, a parameter check, the NumPy grade and derivative, and the 
 that the compiled engine and the exported controllers paste in (:mod:`fuzzysmc.sim._cgen`).
 Every class below evaluates through its registry entry, so a kind is written in exactly two
 forms (NumPy and C, in one place), tested against each other. Adding a kind is one entry plus
-its tests (docs/extending.md).
+its tests (docs/architecture.md).
 
 The paper's grade (Section 4)
 
