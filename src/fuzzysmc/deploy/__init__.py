@@ -1,9 +1,36 @@
 """Deployment: the designed controller as standalone C99 and as FMI 2.0 units, and the plant as
-an FMI 2.0 model-exchange unit."""
+an FMI 2.0 model-exchange unit.
 
-from ._c import PRECISIONS, ControllerC, check_identifier, controller_c, load_controller
-from ._fmu import controller_fmu, plant_fmu
-from ._verify import PlantStepper, fmu_closed_loop
+``TARGETS`` is the registry of export targets (``fuzzysmc export --target NAME``); the other
+names are imported on first use (PEP 562), so the CLI lists the targets without importing the
+code generators.
+"""
 
-__all__ = ["controller_c", "ControllerC", "PRECISIONS", "check_identifier", "load_controller", "PlantStepper",
-           "controller_fmu", "plant_fmu", "fmu_closed_loop"]
+import importlib
+
+from ._targets import TARGETS, Target, get_target, target_names
+
+#: where each lazily imported public name is defined
+_SOURCES = {
+    "controller_c": "_c", "ControllerC": "_c", "PRECISIONS": "_c", "check_identifier": "_c",
+    "load_controller": "_c", "controller_fmu": "_fmu", "plant_fmu": "_fmu",
+    "PlantStepper": "_verify", "fmu_closed_loop": "_verify",
+}
+
+
+def __getattr__(name: str):
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{source}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
+
+__all__ = ["controller_c", "ControllerC", "PRECISIONS", "check_identifier", "load_controller",
+           "PlantStepper", "controller_fmu", "plant_fmu", "fmu_closed_loop", "TARGETS", "Target",
+           "get_target", "target_names"]
