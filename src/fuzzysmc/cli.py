@@ -2,14 +2,22 @@
 
 Exit codes: 0 success, 1 a verdict or run that failed (infeasible/uncertified design,
 diverged simulation, failed reproduction stage), 2 bad input (one line on stderr, no traceback).
+
+Each subcommand is defined once, where its handler is: ``@_command(name, help, *arguments)``
+registers the handler with the parser's arguments (``set_defaults(func=handler)``), so a new
+command is one decorated function. The library's messages name its arguments
+(``allow_uncertified=True``); :data:`_FLAGS` maps them to the flags this CLI prints.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,117 +40,58 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+# -- the commands' registry -------------------------------------------------------------------
+def _arg(*flags: str, **options) -> tuple[tuple[str, ...], dict]:
+    """One ``add_argument(*flags, **options)`` of a command; ``choices`` and ``help`` may be
+    functions, called when the parser is built (for values read from a registry)."""
+    return flags, options
+
+
+class _Command(NamedTuple):
+    name: str
+    help: str
+    arguments: tuple
+    defaults: dict
+
+
+#: the subcommands, in the order ``fuzzysmc --help`` lists them (the order of definition)
+_COMMANDS: list[_Command] = []
+
+
+def _command(name: str, help: str, *arguments, interrupted: str = "", **defaults):
+    """Register the decorated handler ``handler(args) -> exit code`` as the subcommand
+    ``name``, with the parser's ``arguments`` (:func:`_arg`) and ``defaults``.
+
+    ``interrupted``: what Ctrl-C leaves that the user may continue (added to the message).
+    """
+    def register(handler: Callable[[argparse.Namespace], int]):
+        _COMMANDS.append(_Command(name, help, arguments, {**defaults, "func": handler,
+                                                          "interrupted": interrupted}))
+        return handler
+    return register
+
+
 def _build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="fuzzysmc", description="T-S fuzzy sliding-mode control toolkit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    m = sub.add_parser("model", help="build the T-S model of a config and print it")
-    m.add_argument("config")
-    m.add_argument("--json", action="store_true", help="print JSON")
-
-    d = sub.add_parser("design", help="LMI design of the sliding surface, with certificate")
-    d.add_argument("config")
-    d.add_argument("--method", choices=("paper", "corrected"))
-    d.add_argument("--solver", help="clarabel (default), scs, cvxopt, mosek")
-    d.add_argument("--cross-check", metavar="SOLVER", help="solve again with SOLVER and compare")
-    d.add_argument("--save", metavar="FILE", help="write the design as JSON")
-    d.add_argument("--json", action="store_true")
-
-    s = sub.add_parser("simulate", help="simulate the closed loop with the compiled engine")
-    s.add_argument("config")
-    s.add_argument("--design", metavar="FILE", help="a design saved by 'design --save'")
-    s.add_argument("--method", choices=("paper", "corrected"), help="design method (no --design)")
-    s.add_argument("--out", metavar="DIR", required=True)
-    s.add_argument("--csv", action="store_true", help="also write trajectory.csv")
-    s.add_argument("--json", action="store_true")
-    _allow(s)
-
-    c = sub.add_parser("compare", help="the adaptive SMC against baselines, same scenarios")
-    c.add_argument("config")
-    c.add_argument("--out", metavar="DIR", required=True)
-    c.add_argument("--json", action="store_true")
-    _allow(c)
-
-    k = sub.add_parser("campaign", help="Monte-Carlo robustness campaign (local cores or Dask)")
-    k.add_argument("config")
-    k.add_argument("--out", metavar="DIR", required=True)
-    k.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
-    k.add_argument("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers")
-    k.add_argument("--threads", metavar="N", type=int,
-                   help="threads of the default local executor (default: every core)")
-    k.add_argument("--resume", action="store_true", help="continue the campaign in DIR")
-    k.add_argument("--json", action="store_true", help="print the summary as JSON")
-    _allow(k)
-
-    w = sub.add_parser("sweep", help="feasible region of LMI relaxations on a parameter grid")
-    w.add_argument("config")
-    w.add_argument("--out", metavar="DIR", required=True)
-    w.add_argument("--processes", metavar="N", type=int,
-                   help="local worker processes (default: every core)")
-    w.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
-    w.add_argument("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers")
-    w.add_argument("--json", action="store_true", help="print sweep.json")
-    w.add_argument("--force", action="store_true",
-                   help="write into a non-empty folder that is not a fuzzysmc sweep output")
-
-    b = sub.add_parser("basin", help="empirical basin of attraction on a 2-D slice, with the "
-                       "certified region of attraction drawn over it")
-    b.add_argument("config")
-    b.add_argument("--out", metavar="DIR", required=True)
-    b.add_argument("--plane", metavar="NAME,NAME", help="the two states of the plane "
-                   "(default: [guarantee] plane, or the first premise and the next state)")
-    b.add_argument("--grid", metavar="NxM", help="cells along each axis (default: [guarantee] "
-                   "grid, 41x41)")
-    b.add_argument("--controllers", metavar="NAME,...", help="controllers of [compare] "
-                   "(default: [guarantee] controllers)")
-    b.add_argument("--threads", metavar="N", type=int,
-                   help="threads of the local executor (default: every core)")
-    b.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
-    b.add_argument("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers")
-    b.add_argument("--json", action="store_true", help="print basin.json without the grids")
-    _allow(b)
-
-    x = sub.add_parser("export", help="the designed controller as C99 or an FMI 2.0 FMU, or "
-                       "the plant as an FMU")
-    x.add_argument("config")
-    x.add_argument("--target", choices=("c", "fmu", "plant-fmu"), required=True)
-    x.add_argument("--out", metavar="DIR", required=True)
-    x.add_argument("--design", metavar="FILE", help="a design saved by 'design --save' "
-                   "(default: design now)")
-    x.add_argument("--period", metavar="T", type=float,
-                   help="controller period in s (default: [controller] sample_period)")
-    x.add_argument("--precision", choices=("double", "float"),
-                   help="real type of the exported C (default: double)")
-    x.add_argument("--name", metavar="PREFIX",
-                   help="C identifier prefix of the exported symbols and files (default: "
-                   "fuzzysmc_ctl, or fuzzysmc_plant for plant-fmu)")
-    _allow(x)
-
-    for name, help_text, default in (
-            ("report", "any complete config end to end: design, simulation, figures, report",
-             None),
-            ("reproduce", "the paper's example end to end (report of examples/paper.toml)",
-             "examples/paper.toml")):
-        r = sub.add_parser(name, help=help_text)
-        r.add_argument("config", nargs="?", default=None)
-        r.add_argument("--config", dest="config_opt", metavar="CONFIG")
-        r.add_argument("--out", metavar="DIR", default="results")
-        r.add_argument("--quiet", action="store_true")
-        r.add_argument("--json", action="store_true", help="print results.json")
-        r.set_defaults(default_config=default)
-        _allow(r)
-    sub.add_parser("config-reference", help="print the configuration reference (docs/config.md),"
-                   " generated from the option declarations")
+    for command in _COMMANDS:
+        s = sub.add_parser(command.name, help=command.help)
+        for flags, options in command.arguments:
+            s.add_argument(*flags, **{k: v() if k in ("choices", "help") and callable(v) else v
+                                      for k, v in options.items()})
+        s.set_defaults(**command.defaults)
     return p
 
 
-def _allow(parser) -> None:
-    parser.add_argument("--allow-uncertified", action="store_true",
-                        help="run an uncertified or infeasible design anyway; every output is "
-                             "then marked uncertified")
-    parser.add_argument("--force", action="store_true",
-                        help="write into a non-empty folder that is not fuzzysmc's output of "
-                             "this kind (files fuzzysmc did not write are still never replaced)")
+#: the output-policy flags of every command that may run an uncertified design
+_ALLOW = (
+    _arg("--allow-uncertified", action="store_true",
+         help="run an uncertified or infeasible design anyway; every output is then marked "
+              "uncertified"),
+    _arg("--force", action="store_true",
+         help="write into a non-empty folder that is not fuzzysmc's output of this kind (files "
+              "fuzzysmc did not write are still never replaced)"),
+)
 
 
 class _StderrHandler(logging.StreamHandler):
@@ -183,32 +132,31 @@ def main(argv: list[str] | None = None) -> int:
         with _WarningsAsNotes():
             return _run(args)
     except KeyboardInterrupt:
-        resumable = " (--resume continues it)" if args.command == "campaign" else ""
-        print(f"fuzzysmc: interrupted; finished files are kept, nothing half-written"
-              f"{resumable}", file=sys.stderr)
+        more = f" ({args.interrupted})" if args.interrupted else ""
+        print(f"fuzzysmc: interrupted; finished files are kept, nothing half-written{more}",
+              file=sys.stderr)
         return EXIT_INTERRUPTED
 
 
 def _run(args) -> int:
     """The command, with every fuzzysmc error mapped to its exit code and one line."""
     try:
-        return _COMMANDS[args.command](args)
+        return args.func(args)
     except UncertifiedDesignError as exc:  # a verdict, not bad input
-        flag = _FLAGS.get(exc.argument, exc.argument)
-        print(f"fuzzysmc: {str(exc).replace(f'{exc.argument}=True', flag)}", file=sys.stderr)
+        print(f"fuzzysmc: {_as_flags(str(exc))}", file=sys.stderr)
         return 1
     except InputError as exc:
         print(f"fuzzysmc: error: {_input_error_text(exc, args)}", file=sys.stderr)
         return 2
     except OutputError as exc:
-        print(f"fuzzysmc: error: {_FLAGS.get(exc.argument, exc.argument)}: {exc.detail}",
+        print(f"fuzzysmc: error: {_flag(exc.argument)}: {_as_flags(exc.detail)}",
               file=sys.stderr)
         return 2
     except MachineError as exc:
-        print(f"fuzzysmc: error: environment: {exc.detail}", file=sys.stderr)
+        print(f"fuzzysmc: error: environment: {_as_flags(exc.detail)}", file=sys.stderr)
         return 2
     except FuzzySMCError as exc:
-        print(f"fuzzysmc: error: {exc}", file=sys.stderr)
+        print(f"fuzzysmc: error: {_as_flags(str(exc))}", file=sys.stderr)
         return 2
 
 
@@ -237,27 +185,57 @@ class _WarningsAsNotes:
         return False
 
 
-#: library arguments that are command-line flags
+# -- library arguments as flags ---------------------------------------------------------------
+#: library arguments that are command-line flags, the one table of the CLI: an error about one
+#: (its ``name``, ``argument``, or a mention in its text, :func:`_as_flags`) names the flag
 _FLAGS = {"workers": "--workers", "threads": "--threads", "scheduler": "--scheduler",
           "design": "--design", "resume": "--resume", "out": "--out", "processes": "--processes",
           "precision": "--precision", "period": "--period", "prefix": "--name",
           "allow_uncertified": "--allow-uncertified", "save": "--save", "plane": "--plane",
-          "grid": "--grid", "controllers": "--controllers"}
+          "grid": "--grid", "controllers": "--controllers", "force": "--force",
+          "solver": "--solver", "target": "--target"}
+
+
+#: how a library message mentions an argument: ``name=True``, ``name='value'`` (or with double
+#: quotes), or "another name folder"
+_MENTION = re.compile(r"\b(?P<name>[a-z_]+)=(?P<value>True\b|'[^']*'|\"[^\"]*\")"
+                      r"|\banother (?P<folder>[a-z_]+) folder\b")
+
+
+def _flag(name: str) -> str:
+    """The flag of the library argument ``name`` (``name`` itself if it is none)."""
+    return _FLAGS.get(name, name)
+
+
+def _as_flags(text: str) -> str:
+    """A library message as the CLI prints it: ``allow_uncertified=True`` becomes
+    ``--allow-uncertified``, ``solver="scs"`` ``--solver scs``, "another out folder"
+    "another --out" (mentions of arguments that are no flag are kept)."""
+    def replace(m: re.Match) -> str:
+        folder = m.group("folder")
+        if folder is not None:
+            return f"another {_FLAGS[folder]}" if folder in _FLAGS else m.group(0)
+        name, value = m.group("name"), m.group("value")
+        if name not in _FLAGS:
+            return m.group(0)
+        return _FLAGS[name] if value == "True" else f"{_FLAGS[name]} {value[1:-1]}"
+
+    return _MENTION.sub(replace, text)
 
 
 def _input_error_text(exc: InputError, args) -> str:
     """The one line of an input error: an option of the config's objects names the config
     file and key, a library argument set by a flag names the flag."""
     if isinstance(exc, ConfigError):
-        return str(exc)
+        return _as_flags(str(exc))
     if exc.owner is None and exc.file is None and exc.name in _FLAGS:
-        return f"{_FLAGS[exc.name]}: {exc.detail}"
+        return f"{_FLAGS[exc.name]}: {_as_flags(exc.detail)}"
     config = getattr(args, "config_opt", None) or getattr(args, "config", None)
     if config and exc.owner is not None:
         from .config import config_error
 
-        return str(config_error(exc, file=config))
-    return str(exc)
+        return _as_flags(str(config_error(exc, file=config)))
+    return _as_flags(str(exc))
 
 
 def console_main() -> None:  # pragma: no cover - entry point
@@ -272,7 +250,18 @@ def console_main() -> None:  # pragma: no cover - entry point
     sys.exit(code)
 
 
-# -- commands -------------------------------------------------------------------------------
+def _g(x) -> str:
+    """Number for printing: 4 significant digits, n/a for None or non-finite, never '-0'."""
+    if x is None or not np.isfinite(x):
+        return "n/a"
+    text = f"{x:.4g}"
+    return "0" if text in ("-0", "0") else text
+
+
+# -- commands, in the order of `fuzzysmc --help` ---------------------------------------------
+@_command("model", "build the T-S model of a config and print it",
+          _arg("config"),
+          _arg("--json", action="store_true", help="print JSON"))
 def _cmd_model(args) -> int:
     from .config import load_config
 
@@ -354,6 +343,13 @@ def _design_options(cfg, args):
     return opts
 
 
+@_command("design", "LMI design of the sliding surface, with certificate",
+          _arg("config"),
+          _arg("--method", choices=("paper", "corrected")),
+          _arg("--solver", help="clarabel (default), scs, cvxopt, mosek"),
+          _arg("--cross-check", metavar="SOLVER", help="solve again with SOLVER and compare"),
+          _arg("--save", metavar="FILE", help="write the design as JSON"),
+          _arg("--json", action="store_true"))
 def _cmd_design(args) -> int:
     from .config import load_config
     from .design import cross_check, design_surface
@@ -434,18 +430,10 @@ def _print_design(res, cc) -> None:
         print(f"  diagnostics on {d.points} simplex points (not a proof): frozen-h sliding max "
               f"Re {_g(d.sliding_max_real_eig)}, min sv C(h)B(h) {_g(d.min_sv_CB)}")
     for line in res.diagnosis:
-        print(f"  - {line}")
+        print(f"  - {_as_flags(line)}")
     if cc:
         print(f"  cross-check with {cc['solver']}: verdict {cc['verdict']}, margin "
               f"{_g(cc['margin'])}, agrees: {cc['agrees']}")
-
-
-def _g(x) -> str:
-    """Number for printing: 4 significant digits, n/a for None or non-finite, never '-0'."""
-    if x is None or not np.isfinite(x):
-        return "n/a"
-    text = f"{x:.4g}"
-    return "0" if text in ("-0", "0") else text
 
 
 def _load_design(path: str, cfg):
@@ -463,6 +451,14 @@ def _controller_for(cfg, design_res, allow_uncertified: bool):
                           allow_uncertified=allow_uncertified)
 
 
+@_command("simulate", "simulate the closed loop with the compiled engine",
+          _arg("config"),
+          _arg("--design", metavar="FILE", help="a design saved by 'design --save'"),
+          _arg("--method", choices=("paper", "corrected"), help="design method (no --design)"),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--csv", action="store_true", help="also write trajectory.csv"),
+          _arg("--json", action="store_true"),
+          *_ALLOW)
 def _cmd_simulate(args) -> int:
     from .config import load_config
     from .design import design_surface
@@ -498,71 +494,11 @@ def _cmd_simulate(args) -> int:
     return 0 if result.success else 1
 
 
-REPORT_SECTIONS = ("model", "simulation")
-
-
-def _cmd_report(args) -> int:
-    """``report`` / ``reproduce``: load, check completeness and the output folder, run."""
-    from .analysis._study import run_report
-    from .config import load_config
-    from .sim._options import check_memory
-
-    config = args.config_opt or args.config or args.default_config
-    if config is None:
-        raise ConfigError("expected a config file (fuzzysmc report CONFIG)", key="config")
-    cfg = load_config(config)
-    for sec in REPORT_SECTIONS:
-        if sec not in cfg.sections:
-            raise ConfigError(f"a report needs a complete config: missing section [{sec}]",
-                              file=cfg.path, key=sec)
-    if cfg.simulation.x0 is None:
-        raise ConfigError("a report needs an initial state", file=cfg.path, key="simulation.x0")
-    from .analysis import REPORT_FILES
-
-    with OutputFolder(args.out, "report", force=args.force, outputs=REPORT_FILES) as folder:
-        check_memory(cfg.simulation, cfg.model)
-
-        def progress(line: str) -> None:
-            if not args.quiet:
-                print(line, file=sys.stderr, flush=True)
-
-        from .campaign import report_basin
-
-        results, code = run_report(cfg, folder.path, progress=progress,
-                                   basin=report_basin if cfg.report.basin else None,
-                                   allow_uncertified=args.allow_uncertified)
-    if results["simulation"].get("status") == "refused":
-        print(f"fuzzysmc: refused: {results['simulation']['message']}", file=sys.stderr)
-    if args.json:
-        print(strict_json(results))
-    elif not args.quiet:
-        _report_summary(results, args.out)
-    return code
-
-
-def _report_summary(res: dict, out: str) -> None:
-    pm, co, sim = res.get("paper_method", {}), res.get("corrected", {}), res.get("simulation", {})
-    ref = res["model"].get("reference")
-    if ref is not None:
-        print(f"model: max |difference| vs the reference matrices {_g(ref['max_abs_diff'])}")
-    if pm.get("verdict"):
-        print(f"paper method (Theorem 1): {pm['verdict']}, margin {_g(pm['margin'])}, sliding "
-              f"max Re {_g(pm['sliding_max_real_eig'])}")
-    if co.get("verdict"):
-        print(f"corrected design: {co['verdict']}, margin {_g(co['margin'])}")
-    if sim.get("metrics"):
-        mt = sim["metrics"]
-        rt = "n/a" if mt["reaching_time"] is None else f"{_g(mt['reaching_time'])} s"
-        left = "" if not mt.get("left_region") else (
-            f", LEFT the model's region for {_g(mt['time_outside_region'])} s")
-        print(f"simulation: {sim['status']}, reaching time {rt}, ||x(end)|| "
-              f"{_g(mt['final_state_norm'])}{left}")
-    for c in res.get("claims", []):
-        print(f"claim {c['criterion']}: measured {_g(c['measured'])}, holds: "
-              f"{'yes' if c['holds'] else 'no'}")
-    print(f"report: {Path(out) / 'report.html'} (and report.md, results.json)")
-
-
+@_command("compare", "the adaptive SMC against baselines, same scenarios",
+          _arg("config"),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--json", action="store_true"),
+          *_ALLOW)
 def _cmd_compare(args) -> int:
     """``compare``: exit 0 when the comparison ran (a diverged controller is a result)."""
     from .analysis._compare import run_comparison
@@ -590,6 +526,16 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+@_command("campaign", "Monte-Carlo robustness campaign (local cores or Dask)",
+          _arg("config"),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler"),
+          _arg("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers"),
+          _arg("--threads", metavar="N", type=int,
+               help="threads of the default local executor (default: every core)"),
+          _arg("--resume", action="store_true", help="continue the campaign in DIR"),
+          _arg("--json", action="store_true", help="print the summary as JSON"),
+          *_ALLOW, interrupted="--resume continues it")
 def _cmd_campaign(args) -> int:
     from .campaign._runner import run_campaign
     from .config import load_config
@@ -653,6 +599,16 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
+@_command("sweep", "feasible region of LMI relaxations on a parameter grid",
+          _arg("config"),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--processes", metavar="N", type=int,
+               help="local worker processes (default: every core)"),
+          _arg("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler"),
+          _arg("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers"),
+          _arg("--json", action="store_true", help="print sweep.json"),
+          _arg("--force", action="store_true",
+               help="write into a non-empty folder that is not a fuzzysmc sweep output"))
 def _cmd_sweep(args) -> int:
     import functools
 
@@ -676,79 +632,6 @@ def _cmd_sweep(args) -> int:
         print(f"{name:<20} certified {count:>6} of {total} points  (solve {t['solve']:.2f} s, "
               f"construction {t['build'] + t['assemble']:.2f} s, recheck {t['recheck']:.2f} s)")
     print(f"wall {summary['timing']['wall_seconds']:.1f} s; figure: {Path(args.out) / 'sweep.png'}")
-    return 0
-
-
-def _cmd_export(args) -> int:
-    from . import __version__
-    from ._io import write_bytes_atomic, write_text_atomic
-    from .config import load_config
-    from .deploy import check_identifier, controller_c, controller_fmu, plant_fmu
-    from .design import design_surface
-
-    cfg = load_config(args.config)
-    if args.name is None:
-        args.name = "fuzzysmc_plant" if args.target == "plant-fmu" else "fuzzysmc_ctl"
-    check_identifier(args.name)  # before anything is written: it names the files too
-    if args.target == "plant-fmu":
-        from .plants import TSPlant
-
-        for flag, given in (("design", args.design), ("period", args.period),
-                            ("precision", args.precision),
-                            ("allow_uncertified", args.allow_uncertified or None)):
-            if given is not None:
-                raise InputError("does not apply to --target plant-fmu (the plant has no design "
-                                 "or period; its FMU exchanges doubles)", name=flag)
-
-        plant = cfg.plant if cfg.plant is not None else TSPlant(cfg.model)
-        with OutputFolder(args.out, "export", force=args.force,
-                          outputs=[f"{args.name}.fmu"]) as folder:
-            data = plant_fmu(plant, model_id=args.name, x0=cfg.simulation.x0)
-            write_bytes_atomic(folder.path / f"{args.name}.fmu", data)
-        print(f"wrote {Path(args.out) / (args.name + '.fmu')} (FMI 2.0 model exchange)")
-        return 0
-    period = args.period if args.period is not None else cfg.controller.sample_period
-    if args.period is None and not period:  # a bad --period is refused by controller_c
-        raise ConfigError("the controller is continuous (sample_period = 0): give --period T "
-                          "or set [controller] sample_period", file=cfg.path,
-                          key="controller.sample_period")
-    args.precision = args.precision or "double"
-    if args.target == "fmu" and args.precision != "double":
-        raise InputError("an FMU exchanges doubles: export it in double precision",
-                         name="precision")
-    names = ([f"{args.name}.h", f"{args.name}.c"] if args.target == "c"
-             else [f"{args.name}.fmu"])
-    with OutputFolder(args.out, "export", force=args.force, outputs=names) as folder:
-        res = _load_design(args.design, cfg) if args.design else design_surface(
-            cfg.model, cfg.design)
-        spec = _controller_for(cfg, res, args.allow_uncertified)
-        cert = res.certificate
-        provenance = "\n".join([
-            f"fuzzysmc {__version__}; config {cfg.path}; design "
-            f"{args.design or '(designed at export)'}",
-            f"design: {res.method} surface, {res.relaxation} relaxation, solver {res.solver}, "
-            f"verdict {res.verdict.upper()}, margin t* = {res.margin!r}",
-            f"certificate: {cert.statement}" if res.certified and cert is not None else
-            f"certificate: NONE, the design is {res.verdict}: {res.message}",
-            f"controller: gamma0 {cfg.controller.gamma0!r}, gamma1 {cfg.controller.gamma1!r}, "
-            f"epsilon {cfg.controller.epsilon!r}, period T = {period!r} s, {args.precision}"])
-        try:
-            c = controller_c(spec, period=period, prefix=args.name, precision=args.precision,
-                             provenance=provenance)
-        except InputError as exc:
-            if exc.name != "period" or args.period is not None:
-                raise
-            raise ConfigError(exc.detail, file=cfg.path,
-                              key="controller.sample_period") from None
-        if args.target == "c":
-            write_text_atomic(folder.path / names[0], c.header)
-            write_text_atomic(folder.path / names[1], c.source)
-        else:
-            write_bytes_atomic(folder.path / names[0], controller_fmu(
-                c, state_names=cfg.model.state_names, input_names=cfg.model.input_names
-                or tuple(f"u{a + 1}" for a in range(cfg.model.m))))
-    flag = "" if res.certified else " [UNCERTIFIED design]"
-    print(f"wrote {', '.join(str(Path(args.out) / n) for n in names)}{flag}")
     return 0
 
 
@@ -780,6 +663,22 @@ def _basin_options(cfg, args):
     return g
 
 
+@_command("basin", "empirical basin of attraction on a 2-D slice, with the certified region "
+          "of attraction drawn over it",
+          _arg("config"),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--plane", metavar="NAME,NAME", help="the two states of the plane (default: "
+               "[guarantee] plane, or the first premise and the next state)"),
+          _arg("--grid", metavar="NxM", help="cells along each axis (default: [guarantee] grid, "
+               "41x41)"),
+          _arg("--controllers", metavar="NAME,...", help="controllers of [compare] (default: "
+               "[guarantee] controllers)"),
+          _arg("--threads", metavar="N", type=int,
+               help="threads of the local executor (default: every core)"),
+          _arg("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler"),
+          _arg("--workers", metavar="N", type=int, help="start a local Dask cluster of N workers"),
+          _arg("--json", action="store_true", help="print basin.json without the grids"),
+          *_ALLOW)
 def _cmd_basin(args) -> int:
     from dataclasses import replace
 
@@ -834,23 +733,183 @@ def _cmd_basin(args) -> int:
     return 0
 
 
+def _target_help() -> str:
+    from .deploy import TARGETS
+
+    return "; ".join(f"{t.name}: {t.doc} ({', '.join(t.files).format(prefix='PREFIX')})"
+                     for t in TARGETS.values())
+
+
+def _target_names() -> tuple[str, ...]:
+    from .deploy import target_names
+
+    return target_names()
+
+
+@_command("export", "the designed controller as C99 or an FMI 2.0 FMU, or the plant as an FMU",
+          _arg("config"),
+          _arg("--target", choices=_target_names, required=True, help=_target_help),
+          _arg("--out", metavar="DIR", required=True),
+          _arg("--design", metavar="FILE", help="a design saved by 'design --save' (default: "
+               "design now)"),
+          _arg("--period", metavar="T", type=float,
+               help="controller period in s (default: [controller] sample_period)"),
+          _arg("--precision", choices=("double", "float"),
+               help="real type of the exported C (default: double)"),
+          _arg("--name", metavar="PREFIX",
+               help="C identifier prefix of the exported symbols and files (default: "
+                    "fuzzysmc_ctl, or fuzzysmc_plant for plant-fmu)"),
+          *_ALLOW)
+def _cmd_export(args) -> int:
+    """``export``: the files of a target of :data:`fuzzysmc.deploy.TARGETS`, of the config's
+    designed controller or of its plant (the target's ``subject``)."""
+    from .config import load_config
+    from .deploy import get_target
+
+    target = get_target(args.target)
+    cfg = load_config(args.config)
+    prefix = target.default_prefix if args.name is None else args.name
+    names = target.file_names(prefix)  # before anything is written: the prefix names the files
+    if target.subject == "plant":
+        target.check(design=args.design, period=args.period, precision=args.precision,
+                     allow_uncertified=args.allow_uncertified)
+        from .plants import TSPlant
+
+        plant = cfg.plant if cfg.plant is not None else TSPlant(cfg.model)
+        with OutputFolder(args.out, "export", force=args.force, outputs=names) as folder:
+            target.write(folder.path, plant, prefix=prefix, x0=cfg.simulation.x0)
+        uncertified = ""
+    else:
+        uncertified = _export_controller(args, cfg, target, prefix, names)
+    note = f" ({target.note})" if target.note else ""
+    print(f"wrote {', '.join(str(Path(args.out) / n) for n in names)}{note}{uncertified}")
+    return 0
+
+
+def _export_controller(args, cfg, target, prefix: str, names) -> str:
+    """Design (or load) the controller and write the target's files; returns the mark of an
+    uncertified design for the 'wrote' line."""
+    from . import __version__
+    from .design import design_surface
+
+    period = args.period if args.period is not None else cfg.controller.sample_period
+    if args.period is None and not period:  # a bad --period is refused by controller_c
+        raise ConfigError("the controller is continuous (sample_period = 0): give --period T "
+                          "or set [controller] sample_period", file=cfg.path,
+                          key="controller.sample_period")
+    target.check(design=args.design, period=args.period, precision=args.precision,
+                 allow_uncertified=args.allow_uncertified)
+    precision = args.precision or "double"
+    with OutputFolder(args.out, "export", force=args.force, outputs=names) as folder:
+        res = _load_design(args.design, cfg) if args.design else design_surface(
+            cfg.model, cfg.design)
+        spec = _controller_for(cfg, res, args.allow_uncertified)
+        cert = res.certificate
+        provenance = "\n".join([
+            f"fuzzysmc {__version__}; config {cfg.path}; design "
+            f"{args.design or '(designed at export)'}",
+            f"design: {res.method} surface, {res.relaxation} relaxation, solver {res.solver}, "
+            f"verdict {res.verdict.upper()}, margin t* = {res.margin!r}",
+            f"certificate: {cert.statement}" if res.certified and cert is not None else
+            f"certificate: NONE, the design is {res.verdict}: {res.message}",
+            f"controller: gamma0 {cfg.controller.gamma0!r}, gamma1 {cfg.controller.gamma1!r}, "
+            f"epsilon {cfg.controller.epsilon!r}, period T = {period!r} s, {precision}"])
+        try:
+            target.write(folder.path, spec, prefix=prefix, period=period, precision=precision,
+                         provenance=provenance)
+        except InputError as exc:
+            if exc.name != "period" or args.period is not None:
+                raise
+            raise ConfigError(exc.detail, file=cfg.path,
+                              key="controller.sample_period") from None
+    return "" if res.certified else " [UNCERTIFIED design]"
+
+
+REPORT_SECTIONS = ("model", "simulation")
+
+
+#: the arguments of ``report`` and ``reproduce``
+_REPORT_ARGS = (
+    _arg("config", nargs="?", default=None),
+    _arg("--config", dest="config_opt", metavar="CONFIG"),
+    _arg("--out", metavar="DIR", default="results"),
+    _arg("--quiet", action="store_true"),
+    _arg("--json", action="store_true", help="print results.json"),
+    *_ALLOW,
+)
+
+
+@_command("reproduce", "the paper's example end to end (report of examples/paper.toml)",
+          *_REPORT_ARGS, default_config="examples/paper.toml")
+@_command("report", "any complete config end to end: design, simulation, figures, report",
+          *_REPORT_ARGS, default_config=None)
+def _cmd_report(args) -> int:
+    """``report`` / ``reproduce``: load, check completeness and the output folder, run."""
+    from .analysis._study import run_report
+    from .config import load_config
+    from .sim._options import check_memory
+
+    config = args.config_opt or args.config or args.default_config
+    if config is None:
+        raise ConfigError("expected a config file (fuzzysmc report CONFIG)", key="config")
+    cfg = load_config(config)
+    for sec in REPORT_SECTIONS:
+        if sec not in cfg.sections:
+            raise ConfigError(f"a report needs a complete config: missing section [{sec}]",
+                              file=cfg.path, key=sec)
+    if cfg.simulation.x0 is None:
+        raise ConfigError("a report needs an initial state", file=cfg.path, key="simulation.x0")
+    from .analysis import REPORT_FILES
+
+    with OutputFolder(args.out, "report", force=args.force, outputs=REPORT_FILES) as folder:
+        check_memory(cfg.simulation, cfg.model)
+
+        def progress(line: str) -> None:
+            if not args.quiet:
+                print(line, file=sys.stderr, flush=True)
+
+        from .campaign import report_basin
+
+        results, code = run_report(cfg, folder.path, progress=progress,
+                                   basin=report_basin if cfg.report.basin else None,
+                                   allow_uncertified=args.allow_uncertified)
+    if results["simulation"].get("status") == "refused":
+        print(f"fuzzysmc: refused: {_as_flags(results['simulation']['message'])}",
+              file=sys.stderr)
+    if args.json:
+        print(strict_json(results))
+    elif not args.quiet:
+        _report_summary(results, args.out)
+    return code
+
+
+def _report_summary(res: dict, out: str) -> None:
+    pm, co, sim = res.get("paper_method", {}), res.get("corrected", {}), res.get("simulation", {})
+    ref = res["model"].get("reference")
+    if ref is not None:
+        print(f"model: max |difference| vs the reference matrices {_g(ref['max_abs_diff'])}")
+    if pm.get("verdict"):
+        print(f"paper method (Theorem 1): {pm['verdict']}, margin {_g(pm['margin'])}, sliding "
+              f"max Re {_g(pm['sliding_max_real_eig'])}")
+    if co.get("verdict"):
+        print(f"corrected design: {co['verdict']}, margin {_g(co['margin'])}")
+    if sim.get("metrics"):
+        mt = sim["metrics"]
+        rt = "n/a" if mt["reaching_time"] is None else f"{_g(mt['reaching_time'])} s"
+        left = "" if not mt.get("left_region") else (
+            f", LEFT the model's region for {_g(mt['time_outside_region'])} s")
+        print(f"simulation: {sim['status']}, reaching time {rt}, ||x(end)|| "
+              f"{_g(mt['final_state_norm'])}{left}")
+    for c in res.get("claims", []):
+        print(f"claim {c['criterion']}: measured {_g(c['measured'])}, holds: "
+              f"{'yes' if c['holds'] else 'no'}")
+    print(f"report: {Path(out) / 'report.html'} (and report.md, results.json)")
+
+
+@_command("config-reference", "print the configuration reference (docs/config.md), generated "
+          "from the option declarations")
 def _cmd_config_reference(args) -> int:
     from .config import config_reference
 
     sys.stdout.write(config_reference())
     return 0
-
-
-_COMMANDS = {
-    "campaign": _cmd_campaign,
-    "model": _cmd_model,
-    "design": _cmd_design,
-    "simulate": _cmd_simulate,
-    "report": _cmd_report,
-    "reproduce": _cmd_report,
-    "compare": _cmd_compare,
-    "config-reference": _cmd_config_reference,
-    "sweep": _cmd_sweep,
-    "export": _cmd_export,
-    "basin": _cmd_basin,
-}
