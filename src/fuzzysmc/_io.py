@@ -230,7 +230,7 @@ class OutputFolder:
         for parent in (self.path, *self.path.parents):
             if parent.exists() and not parent.is_dir():
                 where = "is a file" if parent == self.path else f"is below the file {parent}"
-                raise self._fail(f"{where}, not a folder; choose another --out")
+                raise self._fail(f"{where}, not a folder; choose another out folder")
         try:
             self._create()
             self.path = Path(os.path.realpath(self.path))  # --out itself may be a link
@@ -278,7 +278,7 @@ class OutputFolder:
                 holder = _lock_holder(fd)
                 os.close(fd)
                 raise self._fail(f"is in use by another fuzzysmc command ({holder}); wait for "
-                                 "it to finish or choose another --out") from None
+                                 "it to finish or choose another out folder") from None
             try:
                 same = os.path.samestat(os.fstat(fd), os.lstat(lock))
             except OSError:
@@ -312,7 +312,7 @@ class OutputFolder:
             ok = False
         if not ok:
             raise self._fail(f"holds {LOCK_FILE}, which fuzzysmc did not write; move it away "
-                             "or choose another --out")
+                             "or choose another out folder")
 
     def _same_folder(self) -> bool:
         """Whether ``self.path`` is still the folder that was opened (not moved away and
@@ -349,12 +349,12 @@ class OutputFolder:
             if self.previous_kind != self.kind and not self.force:
                 raise self._fail(f"holds a fuzzysmc {self.previous_kind} output, not "
                                  f"{_article(self.kind)} {self.kind} output; choose another "
-                                 "--out (or --force)")
+                                 "out folder (or force=True)")
             return
         others = sorted(e.name for e in os.scandir(self.path) if e.name != LOCK_FILE)
         if others and not self.force:
             raise self._fail(f"is not empty and not a fuzzysmc output ({len(others)} entries, "
-                             f"e.g. {others[0]!r}); choose another --out (or --force: fuzzysmc "
+                             f"e.g. {others[0]!r}); choose another out folder (or force=True: fuzzysmc "
                              "then adds its files and touches no other)")
 
     def _read_record(self, record: Path) -> None:
@@ -362,23 +362,23 @@ class OutputFolder:
         against its checksum when it is to be replaced or read back)."""
         bad = f"its {OWNER_FILE} is not a record fuzzysmc wrote"
         if os.path.islink(record):
-            raise self._fail(f"{bad} (a link); choose another --out")
+            raise self._fail(f"{bad} (a link); choose another out folder")
         try:
             data = read_json(record, what="ownership record", max_bytes=_MAX_RECORD_BYTES,
                              regular_only=True)
         except InputError as exc:
-            raise self._fail(f"{bad} ({exc.detail}); choose another --out") from None
+            raise self._fail(f"{bad} ({exc.detail}); choose another out folder") from None
         files = data.get("files")
         if data.get("format") != RECORD_FORMAT or not isinstance(data.get("kind"), str) \
                 or not isinstance(files, dict):
             raise self._fail(f"{bad} (format {RECORD_FORMAT} with 'kind' and 'files' expected; "
                              "an older fuzzysmc wrote it without checksums); choose another "
-                             "--out")
+                             "out folder")
         for rel, entry in files.items():
             previous = entry.get("previous") if isinstance(entry, dict) else None
             if not (_safe_relative(rel) and _version_ok(entry)
                     and (previous is None or _version_ok(previous))):
-                raise self._fail(f"{bad} (entry {rel[:80]!r}); choose another --out")
+                raise self._fail(f"{bad} (entry {rel[:80]!r}); choose another out folder")
         self.previous_kind = data["kind"]
         self.files = {rel: {"size": e["size"], "sha256": e["sha256"],
                             "kind": str(e.get("kind", data["kind"])),
@@ -439,7 +439,7 @@ class OutputFolder:
             if current.is_symlink():
                 raise self._fail(f"{self._rel(current)} is a symbolic link; fuzzysmc follows "
                                  "none inside its output folder: remove it or choose another "
-                                 "--out")
+                                 "out folder")
 
     def owns(self, path: str | os.PathLike, *, sha256: str | None = None) -> bool:
         """Whether ``path`` (absolute, or relative to the folder) is a regular file fuzzysmc
@@ -482,7 +482,7 @@ class OutputFolder:
         if os.path.lexists(path) and not self.owns(path):
             changed = " (or changed since fuzzysmc wrote it)" if rel in self.files else ""
             raise self._fail(f"would replace {rel}, a file fuzzysmc did not write{changed}; "
-                             "move it away or choose another --out")
+                             "move it away or choose another out folder")
 
     def check_writes(self, names) -> None:
         """Check every file a command will write before it writes the first (a refusal then
@@ -553,7 +553,7 @@ class OutputFolder:
                            "files": dict(sorted(self.files.items()))}, indent=2) + "\n"
         record = self.path / OWNER_FILE
         if os.path.islink(record):
-            raise self._fail(f"{OWNER_FILE} is a symbolic link; choose another --out")
+            raise self._fail(f"{OWNER_FILE} is a symbolic link; choose another out folder")
         _atomic_write(record, data.encode())
 
 

@@ -19,6 +19,13 @@ callers may catch either. Messages are one line and name the offending item:
 An LMI verdict (infeasible, uncertified) and a simulation's outcome (diverged) are data of the
 results (``verdict``, ``status``, ``message``), not exceptions. The CLI maps exceptions to exit
 codes in one place: 1 for :class:`UncertifiedDesignError`, 2 for every other error.
+
+Messages speak of the library's arguments, never of command-line flags. An argument the caller
+may change to get past an error is named as it is passed, ``allow_uncertified=True``,
+``resume=True``, ``solver="scs"``, and a folder argument as "another out folder"; the CLI prints
+each as its flag (``--allow-uncertified``, ``--solver scs``, "another --out") from its one table
+of flags, as it prints the argument an error is about (:attr:`InputError.name`,
+:attr:`OutputError.argument`).
 """
 
 from __future__ import annotations
@@ -172,7 +179,16 @@ class UncertifiedDesignError(FuzzySMCError, RuntimeError):
 
 class OutputError(FuzzySMCError, ValueError):
     """An output path cannot be used as asked (a file, below a file, not writable, another
-    program's folder, a file fuzzysmc would have to replace); the CLI exits with code 2."""
+    program's folder, a file fuzzysmc would have to replace); the CLI exits with code 2.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and what to do.
+    argument : str
+        The argument the error is about (``"out"``, the output folder; ``"resume"``); the CLI
+        names its flag.
+    """
 
     def __init__(self, message: str, *, argument: str = "out"):
         self.argument = argument

@@ -70,7 +70,7 @@ def check_manifest(manifest, header: dict, path: Path) -> dict:
         if manifest[name] != header[name]:
             raise bad(name, f"{str(manifest[name])[:60]} is not this campaign's "
                       f"{str(header[name])[:60]} (another config, seed or edited file): choose "
-                      "another --out")
+                      "another out folder")
     if "chunks" not in manifest:
         raise bad("chunks", "missing: expected the finished chunks")
     for entry in ("chunks", "pending"):
@@ -143,7 +143,7 @@ class CampaignStore:
                     raise OutputError(
                         f"{self.root} holds a campaign of another {what} ({field} "
                         f"{str(manifest.get(field))[:40]}, this one {header[field]}): choose "
-                        "another --out", argument="resume")
+                        "another out folder", argument="resume")
             manifest = check_manifest(manifest, header, self.manifest_path)
             self.check_plan(plan)
             return manifest
@@ -163,8 +163,8 @@ class CampaignStore:
         """
         exists = self.folder.owns(self.manifest_path)
         if exists and not resume and not self.folder.force:
-            raise OutputError(f"{self.root} already holds a campaign: pass --resume to continue "
-                              "it, or choose another --out")
+            raise OutputError(f"{self.root} already holds a campaign: pass resume=True to "
+                              "continue it, or choose another out folder")
         if resume and not exists:
             raise OutputError(f"no campaign of fuzzysmc to resume in {self.root} (no "
                               "manifest.json written by it, or one changed since)",
@@ -179,7 +179,7 @@ class CampaignStore:
         path = self.root / "plan.json"
         if not self.folder.owns(path):
             raise InputError("not the plan fuzzysmc wrote for this campaign (missing, or "
-                             "changed since): choose another --out", file=str(path))
+                             "changed since): choose another out folder", file=str(path))
         return untag_floats(read_json(path, what="campaign plan", regular_only=True))
 
     def check_plan(self, plan: dict) -> None:
@@ -192,7 +192,7 @@ class CampaignStore:
         for name in fields:
             if _canonical(stored.get(name)) != _canonical(ours.get(name)):
                 raise InputError("is not the plan this config gives (edited by hand, or "
-                                 "designed by another version): choose another --out",
+                                 "designed by another version): choose another out folder",
                                  file=str(path), name=name)
 
     # -- chunks ---------------------------------------------------------------------------

@@ -555,7 +555,7 @@ def design_corrected(model: TSModel, options: DesignOptions | None = None, *,
         if cert is not None:
             diagnosis += [f"recheck: {r}" for r in cert.reasons]
         if chosen.status not in _OK:
-            diagnosis.append(f"solver status {chosen.status!r}; try another solver (--solver scs)")
+            diagnosis.append(f"solver status {chosen.status!r}; try another solver (solver=\"scs\")")
         if len(tried) > 1:
             diagnosis.append("paths tried: " + "; ".join(
                 f"{p.solver.lower()}/{p.relaxation}: {p.status}, margin {_num(p.margin)}"
