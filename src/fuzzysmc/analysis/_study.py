@@ -331,7 +331,7 @@ def _simulation_stage(setup, corr, results, stages, allow_uncertified):
         why = "no corrected design" if corr is None else corr.message
         results["simulation"] = {"status": "refused",
                                  "message": f"the corrected design is not certified ({why}); "
-                                            "pass --allow-uncertified to simulate it anyway"}
+                                            "pass allow_uncertified=True to simulate it anyway"}
         stages["simulation"] = {"status": "failed",
                                 "message": "refused: the corrected design is not certified"}
         results.setdefault("claims", evaluate_claims(setup.claims, None))
