@@ -13,7 +13,7 @@ importable as themselves and export more specialised names. Modules whose name s
 underscore are private.
 """
 
-import importlib
+from ._lazy import lazy_names
 
 #: where each public name is defined; imported on first use (PEP 562), so ``import fuzzysmc``
 #: and the CLI start without matplotlib, cvxpy, scipy or sympy (and Ctrl-C during start-up
@@ -39,19 +39,7 @@ _PACKAGES = ("analysis", "campaign", "config", "control", "deploy", "design", "e
              "guarantee", "modeling", "plants", "sim", "cli")
 
 
-def __getattr__(name: str):
-    if name in _PACKAGES:
-        return importlib.import_module(f".{name}", __name__)
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module 'fuzzysmc' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{source}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SOURCES, _PACKAGES)
 
 
 __version__ = "0.2.0"

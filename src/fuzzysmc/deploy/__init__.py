@@ -6,8 +6,7 @@ names are imported on first use (PEP 562), so the CLI lists the targets without 
 code generators.
 """
 
-import importlib
-
+from .._lazy import lazy_names
 from ._targets import TARGETS, Target, get_target, target_names
 
 #: where each lazily imported public name is defined
@@ -18,17 +17,7 @@ _SOURCES = {
 }
 
 
-def __getattr__(name: str):
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{source}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SOURCES)
 
 
 __all__ = ["controller_c", "ControllerC", "PRECISIONS", "check_identifier", "load_controller",
