@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._ccode import CField, CStruct, CType, fixed_c
+from ..control._options import CDOT_MODES
 from ..control._switching import get_switching
 from ..fuzzy._membership import sigmoid_c
 from ._claw import can_unroll, unrolled_law_c
@@ -30,13 +31,11 @@ from ._integrators import get_integrator, tableau_c
 from ._status import status_defines
 
 __all__ = ["LoopSpec", "FZ_IN", "FZ_OUT", "LAW_FIELDS", "DISTURBANCE_FIELDS", "render",
-           "law_unit", "sizes_c", "switch_c", "cdef", "stepper_source", "CONTROLLERS",
-           "CDOT_MODES"]
+           "law_unit", "sizes_c", "switch_c", "cdef", "stepper_source",
+           "ENGINE_LAWS"]
 
-#: controller kinds of the engine and their C switch (``FZ_FEEDBACK``)
-CONTROLLERS = ("smc", "feedback")
-#: the C'x modes and their C switch (``FZ_CDOT``, fz_law.h)
-CDOT_MODES = {"none": "FZ_CDOT_NONE", "exact": "FZ_CDOT_EXACT", "robust": "FZ_CDOT_ROBUST"}
+#: the laws the engine runs (C switch ``FZ_FEEDBACK``): the adaptive SMC or a state feedback
+ENGINE_LAWS = ("smc", "feedback")
 
 _R, _RS, _RO, _L, _I = CType.REAL, CType.REALS, CType.REALS_OUT, CType.LONG, CType.INT
 
@@ -153,9 +152,9 @@ class LoopSpec:
         return auto if self.unroll is None else bool(self.unroll) and self.m <= 2
 
     def __post_init__(self):
-        if self.controller not in CONTROLLERS:
+        if self.controller not in ENGINE_LAWS:
             raise ValueError(f"unknown controller kind {self.controller!r}")
-        if self.cdot not in CDOT_MODES:
+        if self.cdot not in CDOT_MODES:  # the C'x modes of [controller] cdot
             raise ValueError(f"unknown C'x mode {self.cdot!r}")
         get_switching(self.switching)
         get_integrator(self.integrator)
@@ -186,7 +185,7 @@ def law_unit(spec: LoopSpec) -> str:
         parts.append(unrolled_law_c(spec.n, spec.m, spec.r, spec.p, spec.cdot))
     else:
         parts.append(f"#define FZ_FEEDBACK {int(spec.controller == 'feedback')}\n"
-                     f"#define FZ_CDOT {CDOT_MODES[spec.cdot]}\n" + fixed_c("fz_law.h"))
+                     f"#define FZ_CDOT FZ_CDOT_{spec.cdot.upper()}\n" + fixed_c("fz_law.h"))
     return "\n".join(parts)
 
 
