@@ -22,7 +22,7 @@ from fuzzysmc.config import load_config
 from fuzzysmc.design import design_surface
 from fuzzysmc.sim import smc_controller
 from fuzzysmc.sim._engine import prepare, run
-from fuzzysmc.sim._reference import simulate_reference
+from fuzzysmc.sim._numpy_loop import simulate_reference
 
 CONFIG = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 EQ_CONFIG = Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum_equations.toml"

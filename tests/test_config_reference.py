@@ -9,7 +9,7 @@ from conftest import PAPER_TOML, ROOT
 from fuzzysmc._options import Key, keys_of
 from fuzzysmc.analysis._claims import Claim
 from fuzzysmc.analysis._compare import CompareOptions
-from fuzzysmc.analysis._study import PaperSpec
+from fuzzysmc.analysis._report import PaperSpec
 from fuzzysmc.cli import main
 from fuzzysmc.config import config_from_dict, config_reference
 from fuzzysmc.config._reference import SECTION_DOCS
@@ -96,12 +96,12 @@ def test_parser_accepts_exactly_the_declared_keys(section, cls):
 
 
 def test_claims_and_campaign_parsers_use_the_declarations():
-    from fuzzysmc.campaign._spec import KEYS
+    from fuzzysmc.campaign._spec import CAMPAIGN_KEYS
 
     raw = dict(MATRICES, claims=[{"metric": "iae", "comparison": "<", "value": 1, "page": 3}])
     assert _unknown_key_names(raw) == [k.name for k in keys_of(Claim)]
     raw = dict(MATRICES, campaign={"rounds": 3})
-    assert _unknown_key_names(raw) == [k.name for k in KEYS]
+    assert _unknown_key_names(raw) == [k.name for k in CAMPAIGN_KEYS]
 
 
 @pytest.mark.parametrize("table, key, message", [

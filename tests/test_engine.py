@@ -7,7 +7,7 @@ from conftest import random_ts
 from fuzzysmc.control import ControllerOptions
 from fuzzysmc.design import DesignOptions, design_surface
 from fuzzysmc.sim import Disturbance, SimulationOptions, simulate, smc_controller
-from fuzzysmc.sim._reference import simulate_reference
+from fuzzysmc.sim._numpy_loop import simulate_reference
 
 
 def _compare(plant, spec, sim, dist, steps, utol=1e-11):
@@ -242,7 +242,7 @@ def test_run_with_other_disturbance_values(paper_config, corrected_design):
 @pytest.mark.slow
 def test_generic_kernel_large_structure_equals_reference():
     # r = 32, n = 10, m = 2: too large to write out (n*n*r > 600): the looping law runs
-    from fuzzysmc.sim._claw import can_unroll
+    from fuzzysmc.sim._unrolled_law import can_unroll
 
     model = random_ts(5, r=32, n=10, m=2, chain=True)
     assert not can_unroll(model.n, model.m, model.r, model.p)

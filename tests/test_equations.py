@@ -84,7 +84,7 @@ def _engine_matches_reference(a: str, b: str, accel: str) -> None:
     feedback law: the compiled loop runs and agrees with the NumPy reference."""
     from fuzzysmc.config import config_from_dict
     from fuzzysmc.sim._engine import feedback_controller, simulate
-    from fuzzysmc.sim._reference import simulate_reference
+    from fuzzysmc.sim._numpy_loop import simulate_reference
 
     raw = {"plant": {"type": "equations", "states": [a, b], "inputs": ["v"],
                      "params": {"k": 2.0}, "equations": {f"d{a}": b, f"d{b}": accel}},

@@ -57,14 +57,14 @@ EXAMPLES = {"sigmf": (2.0, 0.3), "psigmf": (7, -np.pi / 24, -7, np.pi / 24),
 def test_c_form_of_every_kind_equals_numpy(name):
     # each registry entry's C form (grade and derivative), compiled, against its NumPy form
     from fuzzysmc._ccode import fixed_c
-    from fuzzysmc.fuzzy._membership import KINDS, make_membership, sigmoid_c
+    from fuzzysmc.fuzzy._membership import MEMBERSHIP_KINDS, make_membership, sigmoid_c
     from fuzzysmc.sim._cbuild import ffi, load_library
 
-    assert set(EXAMPLES) == set(KINDS)  # a new kind needs an example here
+    assert set(EXAMPLES) == set(MEMBERSHIP_KINDS)  # a new kind needs an example here
     cdef = "void eval(const double *p, const double *z, double *g, double *dg, long count);"
     src = (fixed_c("fz_base.h") + sigmoid_c() + "void eval(const double *p, const double *zv, "
            "double *gv, double *dgv, long count) { for (long k = 0; k < count; k++) { "
-           "double z = zv[k], g, dg; " + KINDS[name].c_code + " gv[k] = g; dgv[k] = dg; } }\n")
+           "double z = zv[k], g, dg; " + MEMBERSHIP_KINDS[name].c_code + " gv[k] = g; dgv[k] = dg; } }\n")
     lib = load_library(src, what=f"{name} test", cdef=cdef)
     f = ffi(cdef)
     params = np.zeros(4)

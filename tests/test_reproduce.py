@@ -61,7 +61,7 @@ def test_results_content(reproduced):
 
 
 def test_report_numbers_come_from_results(reproduced):
-    from fuzzysmc.analysis._study import _fmt, build_report
+    from fuzzysmc.analysis._report import _fmt, build_report
 
     _, out, res = reproduced
     md = (out / "report.md").read_text()

@@ -152,7 +152,7 @@ def test_cli_bad_sector_input(tmp_path, capsys, old, new, key, words):
 def test_sector_loop_engine_equals_reference_and_converges():
     from fuzzysmc.design import design_surface
     from fuzzysmc.sim import simulate, smc_controller
-    from fuzzysmc.sim._reference import simulate_reference
+    from fuzzysmc.sim._numpy_loop import simulate_reference
 
     cfg = load_config(SECTOR_TOML)
     res = design_surface(cfg.model, cfg.design)

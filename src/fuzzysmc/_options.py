@@ -33,7 +33,7 @@ class _Required:
 REQUIRED: Any = _Required()
 
 #: the documented type names of :attr:`Key.kind`
-KINDS = {
+KEY_TYPES = {
     "float": "number",
     "float?": "number or omitted",
     "int": "integer",
@@ -57,7 +57,7 @@ class Key:
     ----------
     name : str
     kind : str
-        One of :data:`KINDS` (numbers may be written as arithmetic strings such as "pi/6").
+        One of :data:`KEY_TYPES` (numbers may be written as arithmetic strings such as "pi/6").
     default : object
         :data:`REQUIRED` when the key must be given.
     doc : str
@@ -88,7 +88,7 @@ class Key:
     inf_ok: bool = False
 
     def __post_init__(self):
-        if self.kind not in KINDS:
+        if self.kind not in KEY_TYPES:
             raise ValueError(f"unknown key kind {self.kind!r}")
 
     def allowed(self) -> tuple[str, ...] | None:
@@ -115,7 +115,7 @@ class Key:
         if allowed is not None:
             return ("a list drawn from " if self.kind == "strings" else "one of ") + ", ".join(
                 allowed)
-        text = KINDS[self.kind]
+        text = KEY_TYPES[self.kind]
         rng = self.range_text()
         text = f"{text} {rng}" if rng else text
         return f"{text} or inf" if self.inf_ok else text

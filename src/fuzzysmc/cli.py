@@ -845,7 +845,7 @@ _REPORT_ARGS = (
           *_REPORT_ARGS, default_config=None)
 def _cmd_report(args) -> int:
     """``report`` / ``reproduce``: load, check completeness and the output folder, run."""
-    from .analysis._study import run_report
+    from .analysis._report import run_report
     from .config import load_config
     from .sim._options import check_memory
 

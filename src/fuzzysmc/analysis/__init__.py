@@ -9,9 +9,9 @@ from ._compare import (
     build_controllers,
     run_comparison,
 )
+from ._document import Document
 from ._guarantee import certified_sets, smc_set
-from ._report import Document
-from ._study import REPORT_FILES, PaperSpec, ReportOptions, build_report, run_report
+from ._report import REPORT_FILES, PaperSpec, ReportOptions, build_report, run_report
 
 __all__ = ["run_comparison", "build_controllers", "CompareOptions", "CONTROLLERS", "run_report",
            "build_report", "PaperSpec", "Claim", "evaluate_claims", "CLAIM_METRICS",

@@ -33,8 +33,8 @@ from ..errors import DesignError, InputError
 from ..modeling._linearize import linearize
 from ..sim import feedback_controller, simulate, smc_controller
 from . import _plots as plots
-from ._report import Document
-from ._report import fmt as _fmt
+from ._document import Document
+from ._document import fmt as _fmt
 
 __all__ = ["CompareOptions", "run_comparison", "build_controllers", "outcome", "CONTROLLERS",
            "LABELS", "DesignFailure"]

@@ -1,96 +1,606 @@
-"""A small document model rendered to Markdown and to self-contained HTML from the same blocks,
-so the two reports always carry the same numbers (those of results.json)."""
+"""The report of any system: model, designs, certificate, simulation, claims, figures.
+
+:func:`run_report` works on any complete setup (a plant with a model, or a T-S model given as
+matrices, which is then the plant). Paper-specific content appears only when the setup
+declares it (:class:`PaperSpec`, the ``[paper]`` section): Theorem 1 as printed and why it
+fails, the errata, the printed-matrix comparison (``[reference]``), the paper's disturbance
+readings and membership readings. Claims are data (:mod:`fuzzysmc.analysis._claims`). Captions,
+axis labels and legends come from the state and input names and units.
+
+Stages (each ``ok`` or ``failed`` in results.json; a failed stage still writes the report and
+the command exits 1): model, paper_method (with ``[paper] theorem1``), corrected, simulation,
+outputs. Every number in the report is read from the results dictionary written to
+results.json.
+
+``setup`` is the loaded configuration (any object with ``path``, ``plant``, ``model``,
+``reference``, ``design``, ``controller``, ``simulation``, ``disturbance``, ``paper`` and
+``claims``); this layer does not read files.
+"""
 
 from __future__ import annotations
 
-import base64
-import html
+import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-__all__ = ["Document", "fmt"]
+import numpy as np
+
+from .._io import write_json_atomic, write_text_atomic
+from .._options import check_fields, documented, option
+from ..design import design_corrected, design_paper
+from ..errors import FuzzySMCError
+from ..fuzzy._membership import Complement, PSigmoid
+from ..sim import PRESETS, preset_disturbance, simulate, smc_controller
+from . import _plots as plots
+from ._claims import evaluate_claims
+from ._compare import overlay_states
+from ._document import Document
+from ._document import fmt as _fmt
+from ._guarantee import smc_set
+
+__all__ = ["PaperSpec", "ReportOptions", "ReportOutcome", "run_report", "build_report",
+           "membership_reading_model"]
 
 
-def fmt(x, digits: int = 4) -> str:
-    """A number for a report: ``digits`` significant digits, "n/a" for None or non-finite,
-    "0" rather than "-0", "yes"/"no" for booleans, strings as they are."""
-    import math
+@documented
+@dataclass(frozen=True)
+class ReportOptions:
+    """What ``fuzzysmc report`` adds beyond the default (the ``[report]`` section)."""
 
-    if x is None:
-        return "n/a"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if not math.isfinite(x):
-        return "n/a"
-    text = f"{x:.{digits}g}"
-    return "0" if text == "-0" else text
+    basin: bool = option(False, "Include the basin map of the adaptive SMC ([guarantee] "
+                         "plane and grid) next to its certified region of attraction.")
+
+    def __post_init__(self):
+        check_fields(self)
 
 
-class Document:
-    """Blocks: headings, paragraphs, bullet lists, tables and figures."""
+@documented
+@dataclass(frozen=True)
+class PaperSpec:
+    """What of a paper the report shows (the ``[paper]`` section; each field declared once, the
+    Attributes below are generated). Without a ``[paper]`` section the report speaks of the
+    system only."""
 
-    def __init__(self, title: str):
-        self.title = title
-        self.blocks: list[tuple] = []
+    title: str = option("", "The paper's reference, shown in the report's title.")
+    theorem1: bool = option(True, "Run the paper's Theorem 1 (LMI (6)) as printed and show "
+                            "why it fails.", equation="Theorem 1, (6)")
+    errata: tuple = option((), "The paper's errata in the config's words; the report adds this "
+                           "run's evidence.", kind="strings")
+    disturbance_readings: tuple = option(
+        ("paper-input", "paper-rulewise"), "Disturbance presets the sensitivity table runs "
+        "(the paper's two readings of g(t, x)).", kind="strings", choices=PRESETS)
+    membership_readings: tuple = option(
+        (), "Table name = [a1, c1, a2, c2]: alternative readings of rule 1's psigmf grade "
+        "(rule 2 its complement); the report simulates each and lists its reaching time.",
+        kind="table")
+    membership_reading: str | None = option(None, "The reading the config's model uses (a "
+                                            "name of membership_readings).", kind="str")
 
-    def heading(self, text: str, level: int = 2):
-        self.blocks.append(("h", level, text))
 
-    def para(self, text: str):
-        self.blocks.append(("p", text))
+def _s(x, digits: int = 4) -> str:
+    """A time in seconds, or 'n/a' (never 'n/a s')."""
+    return "n/a" if x is None else f"{_fmt(x, digits)} s"
 
-    def bullets(self, items: list[str]):
-        self.blocks.append(("ul", list(items)))
 
-    def table(self, header: list[str], rows: list[list]):
-        self.blocks.append(("table", header, [[str(c) for c in r] for r in rows]))
+class _Progress:
+    def __init__(self, callback, total: int):
+        self.callback, self.total, self.k = callback, total, 0
 
-    def figure(self, filename: str, caption: str):
-        self.blocks.append(("fig", filename, caption))
+    def __call__(self, text: str):
+        self.k += 1
+        if self.callback is not None:
+            self.callback(f"[{self.k}/{self.total}] {text}")
 
-    def markdown(self) -> str:
-        out = [f"# {self.title}", ""]
-        for b in self.blocks:
-            if b[0] == "h":
-                out += ["#" * b[1] + " " + b[2], ""]
-            elif b[0] == "p":
-                out += [b[1], ""]
-            elif b[0] == "ul":
-                out += [f"- {item}" for item in b[1]] + [""]
-            elif b[0] == "table":
-                out.append("| " + " | ".join(h.replace("|", "\\|") for h in b[1]) + " |")
-                out.append("| " + " | ".join("---" for _ in b[1]) + " |")
-                out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in b[2]]
-                out.append("")
-            elif b[0] == "fig":
-                out += [f"![{b[2]}]({b[1]})", "", f"*{b[2]}*", ""]
-        return "\n".join(out)
 
-    def html(self, folder: Path) -> str:
-        esc = html.escape
-        out = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
-               f"<title>{esc(self.title)}</title>",
-               "<style>body{font-family:system-ui,sans-serif;max-width:60em;margin:2em auto;"
-               "padding:0 1em;line-height:1.45}table{border-collapse:collapse;margin:1em 0}"
-               "td,th{border:1px solid #bbb;padding:.3em .6em;text-align:left;vertical-align:top}"
-               "th{background:#f0f0f0}img{max-width:100%}figcaption{font-style:italic}"
-               "code{background:#f4f4f4}</style></head><body>", f"<h1>{esc(self.title)}</h1>"]
-        for b in self.blocks:
-            if b[0] == "h":
-                out.append(f"<h{b[1]}>{esc(b[2])}</h{b[1]}>")
-            elif b[0] == "p":
-                out.append(f"<p>{esc(b[1])}</p>")
-            elif b[0] == "ul":
-                out.append("<ul>" + "".join(f"<li>{esc(i)}</li>" for i in b[1]) + "</ul>")
-            elif b[0] == "table":
-                head = "".join(f"<th>{esc(h)}</th>" for h in b[1])
-                body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>"
-                               for r in b[2])
-                out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
-            elif b[0] == "fig":
-                data = base64.b64encode((folder / b[1]).read_bytes()).decode()
-                out.append(f"<figure><img alt='{esc(b[2])}' src='data:image/png;base64,{data}'>"
-                           f"<figcaption>{esc(b[2])}</figcaption></figure>")
-        out.append("</body></html>")
-        return "\n".join(out)
+def membership_reading_model(model, params):
+    """``model`` with rule 1's grade psigmf(params) and rule 2 its complement (paper example)."""
+    if model.r != 2 or model.p != 1:
+        return None
+    mf = PSigmoid(*params)
+    return replace(model, grades=((mf,), (Complement(mf),)))
+
+
+def _names(setup) -> dict:
+    plant = setup.plant
+    m = setup.model
+    if plant is not None:
+        return {"states": list(plant.state_names), "state_units": list(plant.state_units),
+                "inputs": list(plant.input_names), "input_units": list(plant.input_units)}
+    return {"states": list(m.state_names), "state_units": list(m.state_units),
+            "inputs": list(m.input_names), "input_units": list(m.input_units)}
+
+
+def _model_stage(setup, results) -> None:
+    model = setup.model
+    info = {"n": model.n, "m": model.m, "r": model.r, "rules": list(model.rule_names),
+            "source": setup.model_source, **_names(setup),
+            "plant": "the T-S model itself" if setup.plant is None else setup.plant.name,
+            "premises": list(model.premise_names()),
+            "memberships": [[_mf_text(mf) for mf in row] for row in model.grades],
+            "region": model.region_text(),
+            "B_spread": float(np.max(np.linalg.norm(model.B, axis=(1, 2)))
+                              / max(np.min(np.linalg.norm(model.B, axis=(1, 2))), 1e-300))}
+    ref = setup.reference
+    if ref is not None:
+        dA, dB = np.abs(model.A - ref["A"]), np.abs(model.B - ref["B"])
+        info["reference"] = {
+            "source": ref["source"], "max_abs_diff": float(max(dA.max(), dB.max())),
+            "per_rule": [{"rule": model.rule_names[i], "max_abs_diff_A": float(dA[i].max()),
+                          "max_abs_diff_B": float(dB[i].max())} for i in range(model.r)]}
+    results["model"] = info
+
+
+def _mf_text(mf) -> str:
+    d = mf.to_dict()
+    if d["type"] == "complement":
+        return "complement of " + _mf_text_dict(d["of"])
+    return _mf_text_dict(d)
+
+
+def _mf_text_dict(d: dict) -> str:
+    return f"{d['type']}({', '.join(_fmt(float(v)) for v in d['params'])})"
+
+
+def _paper_stage(setup, results, stages, allow_sim: bool):
+    """Theorem 1 as printed, and the same scenario on its surface (marked uncertified)."""
+    model, plant = setup.model, setup.plant
+    try:
+        res = design_paper(model, setup.design)
+        spec = smc_controller(model, res, setup.controller, allow_uncertified=True,
+                              label=f"paper's surface ({res.verdict})")
+        sim = simulate(plant, spec, setup.simulation, setup.disturbance) if allow_sim else None
+        eig_info = []
+        for i, Ai in enumerate(model.A):
+            lam = np.linalg.eigvals(Ai)
+            eig_info.append({"rule": model.rule_names[i], "max_real_eig_A": float(np.max(lam.real)),
+                             "eigs_on_imaginary_axis": [
+                                 [float(z.real), float(z.imag)] for z in lam
+                                 if abs(z.real) <= 1e-9 * max(1.0, float(np.max(np.abs(lam))))]})
+        results["paper_method"] = {
+            "verdict": res.verdict, "margin": res.margin, "status": res.status,
+            "message": res.message,
+            "sliding_max_real_eig": res.extra.get("sliding_max_real_eig"),
+            "sliding_max_real_eig_Q_identity": res.extra.get("sliding_max_real_eig_Q_identity"),
+            "sliding_proof_margin": res.extra.get("sliding_proof_margin"),
+            "reason": list(res.diagnosis), "A_eigenvalues": eig_info,
+            "simulation": None if sim is None else {
+                "status": sim.status, "message": sim.message, "t_end": sim.t_end,
+                "final_state_norm": sim.metrics["final_state_norm"], "certified": False},
+        }
+        stages["paper_method"] = {"status": "ok"}
+        return sim
+    except FuzzySMCError as exc:
+        results["paper_method"] = {"verdict": None, "error": str(exc)}
+        stages["paper_method"] = {"status": "failed", "message": str(exc)}
+        return None
+
+
+#: the sensitivity table runs epsilon times each of these factors
+EPSILON_FACTORS = (0.2, 1.0, 5.0)
+
+
+def _sensitivity(setup, res, allow_uncertified: bool) -> list[dict]:
+    """Reaching time against epsilon of (21)-(22) (the config's times EPSILON_FACTORS), for
+    the config's disturbance or the paper's readings."""
+    readings = (list(setup.paper.disturbance_readings) if setup.paper is not None
+                and setup.paper.disturbance_readings else ["configured"])
+    rows = []
+    for reading in readings:
+        if reading == "configured":
+            dist, label = setup.disturbance, f"configured ({setup.disturbance.label})"
+        else:
+            dist = preset_disturbance(reading, setup.model.r)
+            label = reading
+        for eps in (f * setup.controller.epsilon for f in EPSILON_FACTORS):
+            spec = smc_controller(setup.model, res, replace(setup.controller, epsilon=eps),
+                                  allow_uncertified=allow_uncertified)
+            out = simulate(setup.plant, spec, setup.simulation, dist)
+            rows.append({"disturbance": label, "epsilon": eps, "status": out.status,
+                         "reaching_time": out.metrics["reaching_time"],
+                         "final_state_norm": out.metrics["final_state_norm"]})
+    return rows
+
+
+def _membership_readings(setup, allow_uncertified: bool) -> list[dict]:
+    """Each membership reading of [paper]: its design verdict and reaching time."""
+    rows = []
+    for name, params in setup.paper.membership_readings:
+        variant = membership_reading_model(setup.model, params)
+        if variant is None:
+            rows.append({"reading": name, "skipped": "needs 2 rules on 1 premise"})
+            continue
+        d = design_corrected(variant, setup.design)
+        row = {"reading": name, "params": list(params), "verdict": d.verdict,
+               "chosen": name == setup.paper.membership_reading}
+        if d.certified or allow_uncertified:
+            sim = simulate(setup.plant, smc_controller(variant, d, setup.controller,
+                                                       allow_uncertified=True),
+                           setup.simulation, setup.disturbance)
+            row.update({"status": sim.status, "reaching_time": sim.metrics["reaching_time"],
+                        "final_state_norm": sim.metrics["final_state_norm"]})
+        rows.append(row)
+    return rows
+
+
+@dataclass(frozen=True)
+class ReportOutcome:
+    """What :func:`run_report` did.
+
+    Attributes
+    ----------
+    results : dict
+        The JSON-ready results (``results.json``).
+    ok : bool
+        Every stage succeeded (the corrected design certified and its simulation run).
+    """
+
+    results: dict
+    ok: bool
+
+
+def run_report(setup, out: Path, *, progress=None, allow_uncertified: bool = False,
+               basin=None) -> ReportOutcome:
+    """Run every stage and write every output into ``out``.
+
+    The corrected design is simulated only when certified, or with ``allow_uncertified`` (the
+    outputs are then marked). With ``[paper] theorem1`` the paper's surface is simulated too,
+    marked uncertified: it is shown to demonstrate the failure of Theorem 1 as printed.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called with one line per stage.
+    basin : callable, optional
+        ``basin(setup, design, roa, out) -> dict``: the basin map of the adaptive SMC
+        (``[report] basin = true``; the CLI passes the campaign layer's), written into ``out``
+        as basin.* and summarised in the results.
+    """
+    paper = setup.paper
+    step = _Progress(progress, (5 if paper is not None and paper.theorem1 else 4)
+                     + (basin is not None))
+    timings: dict[str, float] = {}
+    stages: dict[str, dict] = {}
+    results: dict = {"config": setup.path, "stages": stages,
+                     "title": (paper.title if paper is not None and paper.title
+                               else f"fuzzysmc report: {Path(setup.path).name}")}
+    t0 = time.perf_counter()
+    step("model")
+    _model_stage(setup, results)
+    stages["model"] = {"status": "ok"}
+    timings["model_s"] = time.perf_counter() - t0
+    paper_sim = None
+    if paper is not None and paper.theorem1:
+        t0 = time.perf_counter()
+        step("paper method: Theorem 1, LMI (6) as printed, and its surface")
+        paper_sim = _paper_stage(setup, results, stages, allow_sim=True)
+        timings["paper_method_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    step("corrected design: LMIs and independent certificate")
+    corr = None
+    try:
+        corr = design_corrected(setup.model, setup.design)
+        results["corrected"] = {
+            "verdict": corr.verdict, "message": corr.message, "margin": corr.margin,
+            "status": corr.status, "solver": corr.solver, "objective": corr.objective,
+            "relaxation": corr.relaxation, "alpha": corr.alpha,
+            "certificate": None if corr.certificate is None else corr.certificate.to_dict(),
+            "attempts": list(corr.attempts), "diagnosis": list(corr.diagnosis),
+        }
+        stages["corrected"] = ({"status": "ok"} if corr.certified else
+                               {"status": "failed", "message": corr.message})
+    except FuzzySMCError as exc:
+        results["corrected"] = {"verdict": None, "error": str(exc)}
+        stages["corrected"] = {"status": "failed", "message": str(exc)}
+    timings["corrected_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    roa = smc_set(setup, corr) if corr is not None and corr.certified else None
+    results["roa"] = None if roa is None else roa.to_dict()
+    if roa is None:
+        results["roa_reason"] = "no certified corrected design"
+    timings["roa_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    step("simulation of the config's scenario with the corrected surface")
+    sim = _simulation_stage(setup, corr, results, stages, allow_uncertified)
+    timings["simulation_s"] = time.perf_counter() - t0
+    if basin is not None and roa is not None:
+        t0 = time.perf_counter()
+        step("basin map of the adaptive SMC ([report] basin)")
+        results["basin"] = basin(setup, corr, roa, out)
+        timings["basin_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    step(f"outputs: figures, report and results in {out}")
+    results["figures"] = _figures(setup, out, sim, paper_sim, results)
+    stages["outputs"] = {"status": "ok"}
+    if sim is not None:
+        sim.to_npz(out / "trajectory.npz")
+    ok = all(s["status"] == "ok" for s in stages.values())
+    results["status"] = "ok" if ok else "failed"
+    if paper is not None:
+        results["errata"] = _errata(paper, results)
+    doc = build_report(results)
+    write_text_atomic(out / "report.md", doc.markdown())
+    write_text_atomic(out / "report.html", doc.html(out))
+    timings["outputs_s"] = time.perf_counter() - t0
+    results["timings"] = timings
+    write_json_atomic(out / "results.json", results)
+    return ReportOutcome(results, ok)
+
+
+def _simulation_stage(setup, corr, results, stages, allow_uncertified):
+    if corr is None or not (corr.certified or allow_uncertified):
+        why = "no corrected design" if corr is None else corr.message
+        results["simulation"] = {"status": "refused",
+                                 "message": f"the corrected design is not certified ({why}); "
+                                            "pass allow_uncertified=True to simulate it anyway"}
+        stages["simulation"] = {"status": "failed",
+                                "message": "refused: the corrected design is not certified"}
+        results.setdefault("claims", evaluate_claims(setup.claims, None))
+        results.setdefault("sensitivity", [])
+        return None
+    try:
+        spec = smc_controller(setup.model, corr, setup.controller, allow_uncertified=True,
+                              label="corrected surface" + ("" if corr.certified
+                                                           else " (UNCERTIFIED)"))
+        sim = simulate(setup.plant, spec, setup.simulation, setup.disturbance)
+    except FuzzySMCError as exc:
+        results["simulation"] = {"status": "failed", "error": str(exc)}
+        stages["simulation"] = {"status": "failed", "message": str(exc)}
+        results["claims"] = evaluate_claims(setup.claims, None)
+        results["sensitivity"] = []
+        return None
+    c = setup.controller
+    results["simulation"] = {
+        "status": sim.status, "message": sim.message, "metrics": sim.metrics,
+        "certified": corr.certified,
+        "scenario": {"x0": [float(v) for v in setup.simulation.x0],
+                     "horizon": setup.simulation.horizon, "step": setup.simulation.step,
+                     "method": setup.simulation.method, "gamma0": c.gamma0, "gamma1": c.gamma1,
+                     "epsilon": c.epsilon, "rho0": [float(v) for v in c.rho0], "cdot": c.cdot,
+                     "switching": c.switching, "disturbance": setup.disturbance.to_dict()},
+    }
+    results["claims"] = evaluate_claims(setup.claims, sim)
+    results["sensitivity"] = _sensitivity(setup, corr, allow_uncertified)
+    if setup.paper is not None and setup.paper.membership_readings:
+        results["membership_readings"] = _membership_readings(setup, allow_uncertified)
+    stages["simulation"] = ({"status": "ok"} if sim.success else
+                            {"status": "failed", "message": sim.message})
+    return sim
+
+
+def _errata(paper: PaperSpec, results: dict) -> list[str]:
+    """The config's errata, then this run's evidence for the paper's claims about itself."""
+    out = list(paper.errata)
+    ref = results["model"].get("reference")
+    if ref is not None:
+        out.append(f"Model from the (corrected) plant against the printed matrices: largest "
+                   f"difference {_fmt(ref['max_abs_diff'], 3)} ({ref['source']}).")
+    pm = results.get("paper_method", {})
+    if pm.get("verdict") is not None:
+        reasons = "; ".join(r for r in pm["reason"] if "block (1,1)" in r) or pm["message"]
+        out.append(f"Theorem 1 (LMI (6)) as printed: verdict {pm['verdict']}, best margin "
+                   f"t* = {_fmt(pm['margin'])}. Why: {reasons}.")
+        out.append("The paper's surface C = (B^T Q^-1 B)^-1 B^T does not depend on Q: frozen-h "
+                   f"sliding dynamics max Re(lambda) = {_fmt(pm['sliding_max_real_eig'])} "
+                   f"(with Q = I: {_fmt(pm['sliding_max_real_eig_Q_identity'])}); its sliding "
+                   f"proof (X = I) has best margin {_fmt(pm.get('sliding_proof_margin'))}."
+                   + ("" if pm["simulation"] is None else
+                      f" Closed loop on it (uncertified): {pm['simulation']['status']}, "
+                      f"||x(t_end)|| = {_fmt(pm['simulation']['final_state_norm'], 3)}."))
+    readings = results.get("membership_readings")
+    if readings:
+        out.append("Membership readings (reaching time of the same scenario): " + "; ".join(
+            f"{r['reading']}{' (used)' if r.get('chosen') else ''}: {_s(r.get('reaching_time'))}"
+            for r in readings) + ".")
+    return out
+
+
+#: every file a report writes into its folder (declared to its OutputFolder)
+REPORT_FILES = ("report.md", "report.html", "results.json", "trajectory.npz",
+                "fig1_states.png", "fig1_states.svg", "fig2_control.png", "fig2_control.svg",
+                "sliding.png", "gains.png", "memberships.png", "paper_surface.png",
+                "basin.json", "basin.csv", "basin.png", "basin.svg")
+
+
+def _figures(setup, out: Path, sim, paper_sim, results) -> dict:
+    names: dict[str, dict] = {}
+    if sim is None:
+        return names
+    states = ", ".join(results["model"]["states"])
+    inputs = ", ".join(results["model"]["inputs"])
+    names["states"] = {"files": plots.save(plots.fig_states(sim, f"States {states} (corrected "
+                                                                 "surface)"),
+                                           out / "fig1_states", ("png", "svg")),
+                       "caption": f"states {states} against time"}
+    names["control"] = {"files": plots.save(plots.fig_control(sim, f"Control input {inputs}"),
+                                            out / "fig2_control", ("png", "svg")),
+                        "caption": f"control input {inputs}"}
+    names["sliding"] = {"files": plots.save(plots.fig_sliding(sim, sim.metrics["reaching_time"],
+                                                              setup.simulation.reaching_band),
+                                            out / "sliding"),
+                        "caption": "switching function S with the reaching time"}
+    names["gains"] = {"files": plots.save(plots.fig_gains(sim), out / "gains"),
+                      "caption": "adaptive gains rho0, rho1 of laws (22)"}
+    names["memberships"] = {"files": plots.save(plots.fig_memberships(sim, setup.model.rule_names),
+                                                out / "memberships"),
+                            "caption": "normalised rule grades h_i"}
+    if paper_sim is not None:
+        idx = overlay_states(setup.model.n)
+        shown = ", ".join(results["model"]["states"][i] for i in idx)
+        names["paper_surface"] = {
+            "files": plots.save(plots.fig_paper_surface(paper_sim, sim, idx), out / "paper_surface"),
+            "caption": f"{shown} and {results['model']['inputs'][0]} on the paper's surface "
+                       "(uncertified) and on the corrected one"}
+    return names
+
+
+def build_report(res: dict) -> Document:
+    """The report, built only from the results dictionary."""
+    doc = Document(res["title"])
+    st = res["stages"]
+    doc.para(f"Config: {res['config']}. Overall status: {res['status']}. Stages: "
+             + ", ".join(f"{k} {v['status']}" for k, v in st.items()) + ".")
+    for k, v in st.items():
+        if v["status"] != "ok":
+            doc.para(f"Stage {k} FAILED: {v.get('message', '')}")
+    m = res["model"]
+    _setup_section(doc, res, m)
+    if "reference" in m:
+        _reference_section(doc, m["reference"])
+    pm = res.get("paper_method", {})
+    co = res.get("corrected", {})
+    if res.get("errata"):
+        doc.heading("Errata of the paper, with this run's numbers")
+        doc.bullets(res["errata"])
+    _design_section(doc, pm, co)
+    _roa_section(doc, res)
+    _validity_section(doc, res, co)
+    if res.get("claims"):
+        doc.heading("Claims")
+        doc.table(["claim (source)", "criterion", "measured", "holds"],
+                  [[c["source"] or c["metric"], c["criterion"], _fmt(c["measured"]),
+                    _fmt(c["holds"])] for c in res["claims"]])
+    sim = res.get("simulation", {})
+    if sim.get("metrics"):
+        doc.heading("Metrics of the scenario")
+        doc.table(["metric", "value"], [[k, _fmt(v) if not isinstance(v, list) else
+                                         ", ".join(_fmt(x) for x in v)]
+                                        for k, v in sim["metrics"].items()])
+    if res.get("sensitivity"):
+        doc.heading("Sensitivity of the reaching time")
+        doc.table(["disturbance", "epsilon", "status", "reaching time", "||x(t_end)||"],
+                  [[r["disturbance"], _fmt(r["epsilon"]), r["status"], _s(r["reaching_time"]),
+                    _fmt(r["final_state_norm"], 3)] for r in res["sensitivity"]])
+    if res.get("membership_readings"):
+        doc.heading("Readings of the membership functions")
+        doc.table(["reading", "chosen", "design", "status", "reaching time", "||x(t_end)||"],
+                  [[r["reading"], _fmt(r.get("chosen", False)), r.get("verdict", "n/a"),
+                    r.get("status", r.get("skipped", "n/a")), _s(r.get("reaching_time")),
+                    _fmt(r.get("final_state_norm"), 3)] for r in res["membership_readings"]])
+    figs = res.get("figures", {})
+    if figs:
+        doc.heading("Figures")
+        for fig in figs.values():
+            png = [f for f in fig["files"] if f.endswith(".png")][0]
+            doc.figure(png, fig["caption"])
+    return doc
+
+
+def _setup_section(doc, res, m) -> None:
+    doc.heading("Set-up")
+    units = [f"{s} ({u})" if u else s for s, u in zip(m["states"], m["state_units"], strict=True)]
+    lines = [f"System: n = {m['n']} states ({', '.join(units)}), m = {m['m']} input(s) "
+             f"({', '.join(m['inputs'])}); plant: {m['plant']}.",
+             f"T-S model: {m['r']} rules ({', '.join(m['rules'])}) on premise(s) "
+             f"{', '.join(m['premises']) or 'none'}, source '{m['source']}'; ||B_i|| spread "
+             f"{_fmt(m['B_spread'], 3)}x; validity region {m['region']}.",
+             "Memberships: " + "; ".join(f"{r}: {', '.join(g)}" for r, g in
+                                          zip(m["rules"], m["memberships"], strict=True)) + "."]
+    sc = res.get("simulation", {}).get("scenario")
+    if sc:
+        x0 = ", ".join(_fmt(float(v), 6) for v in sc["x0"])
+        lines += [f"Scenario: x0 = [{x0}], horizon {_fmt(sc['horizon'])} s, fixed step "
+                  f"{sc['step']:g} s ({sc['method']}).",
+                  f"Controller: gamma0 = {sc['gamma0']:g}, gamma1 = {sc['gamma1']:g}, epsilon = "
+                  f"{sc['epsilon']:g}, rho(0) = {sc['rho0']}, C'x term '{sc['cdot']}', switching "
+                  f"'{sc['switching']}'; disturbance '{sc['disturbance']['label']}'."]
+    doc.bullets(lines)
+
+
+def _reference_section(doc, ref) -> None:
+    doc.heading("Model versus the reference matrices")
+    doc.table(["rule", "max |A_i - reference|", "max |B_i - reference|"],
+              [[r["rule"], _fmt(r["max_abs_diff_A"], 3), _fmt(r["max_abs_diff_B"], 3)]
+               for r in ref["per_rule"]])
+    doc.para(f"Largest difference: {_fmt(ref['max_abs_diff'], 3)} (reference: {ref['source']}).")
+
+
+def _design_section(doc, pm, co) -> None:
+    doc.heading("Designs")
+    rows = []
+    if pm.get("verdict") is not None:
+        rows.append(["paper (Theorem 1)", pm["verdict"], _fmt(pm["margin"]), pm["status"],
+                     _fmt(pm["sliding_max_real_eig"])])
+    if co.get("verdict") is not None:
+        cert = co.get("certificate") or {}
+        rows.append([f"corrected ({co['objective']}, {co['relaxation']})", co["verdict"],
+                     _fmt(co["margin"]), co["status"],
+                     _fmt((cert.get("diagnostics") or {}).get("sliding_max_real_eig"))])
+    doc.table(["method", "verdict", "margin t*", "solver status", "sliding max Re(lambda)"], rows)
+    cert = co.get("certificate")
+    if cert:
+        lmi, rank, diag = cert["lmi"], cert["rank"], cert["diagnostics"]
+        doc.para("Certificate of the corrected design (independent NumPy recheck; passed: "
+                 f"{_fmt(cert['passed'])}): {cert['statement']}. Relaxation LMIs ({lmi['blocks']} "
+                 f"blocks, normalised): largest eigenvalue {_fmt(lmi['max_eig'])} (threshold "
+                 f"-{lmi['threshold']:.1e}), smallest eigenvalue of X {_fmt(lmi['min_X_eig'])}. "
+                 f"Rank of B(h): {rank['message']}. Diagnostics on {diag['points']} simplex "
+                 f"points (not a proof): smallest singular value of C(h)B(h) "
+                 f"{_fmt(diag['min_sv_CB'])}, frozen-h sliding max Re "
+                 f"{_fmt(diag['sliding_max_real_eig'])}.")
+        if cert["reasons"]:
+            doc.bullets([f"not certified: {r}" for r in cert["reasons"]])
+
+
+def _roa_section(doc, res) -> None:
+    """The certified region of attraction of the adaptive SMC (docs/theory.md section 7),
+    and the basin map next to it when one was made."""
+    roa = res.get("roa")
+    doc.heading("Certified region of attraction")
+    if roa is None:
+        doc.para(f"None: {res.get('roa_reason', 'no certified design')}.")
+        return
+    if not roa["certified"]:
+        doc.para(f"None certified: {roa['reason']}.")
+        if roa["assumptions"]:
+            doc.bullets([f"assumed: {a}" for a in roa["assumptions"]])
+        return
+    names = res["model"]["states"]
+    units = res["model"]["state_units"] or [""] * len(names)
+    doc.para(f"Proved (not sampled): {roa['statement']}. {roa['reason'].capitalize()}.")
+    doc.table(["state", "largest certified |x_i(0)| (others 0)"],
+              [[f"{n} ({u})" if u else n, _fmt(v, 4)]
+               for n, u, v in zip(names, units, roa["axis_max"], strict=True)])
+    doc.bullets([f"assumed: {a}" for a in roa["assumptions"]])
+    err = roa["description"].get("modelling_error")
+    if err:
+        doc.para(f"The set holds for the T-S model; against the plant ({err['kind']}, "
+                 f"{err['samples']} points): max ||f - A(h)x - B(h)u|| / ||(x,u)|| = "
+                 f"{_fmt(err['max_relative'], 3)} (mean {_fmt(err['mean_relative'], 3)}), at "
+                 f"most {_fmt(100 * err['max_relative_to_f'], 3)} % of ||f||.")
+    basin = res.get("basin")
+    if basin:
+        e = basin["controllers"].get("adaptive_smc", {})
+        c = e.get("counts", {})
+        doc.para(f"Basin map on the plane {basin['plane'][0]}, {basin['plane'][1]} "
+                 f"({basin['grid'][0]} x {basin['grid'][1]} runs, other states "
+                 f"{basin['others_mode']}): converged {c.get('converged')}, not converged "
+                 f"{c.get('not_converged')}, left the region {c.get('left_region')}, diverged "
+                 f"{c.get('diverged')}. Certified area on the slice "
+                 f"{_fmt(e.get('certified_area'), 3)}, empirical basin "
+                 f"{_fmt(e.get('empirical_area'), 3)}: ratio "
+                 f"{_fmt(e.get('conservatism_ratio'), 3)} (the conservatism of the proof); "
+                 f"counterexamples (certified cells that diverged or left the region): "
+                 f"{e.get('counterexamples')}.")
+        doc.figure("basin.png", "basin map: outcome per initial state, the certified set "
+                   "(black) and the validity region (dashed)")
+
+
+def _validity_section(doc, res, co) -> None:
+    sim = res.get("simulation", {})
+    mt = sim.get("metrics")
+    if not mt:
+        return
+    doc.heading("Verdict of the closed loop")
+    verdict = co.get("verdict", "n/a")
+    cert = "certified design" if sim.get("certified") else "UNCERTIFIED design"
+    if mt.get("left_region") is None:
+        where = "the model declares no validity region ([model] region)"
+    elif mt["left_region"]:
+        where = (f"the run LEAVES the model's validity region ({res['model']['region']}) at "
+                 f"t = {_fmt(mt['region_exit_time'])} s and stays outside it for "
+                 f"{_fmt(mt['time_outside_region'])} s: the certificate covers the model, not "
+                 "the plant there")
+    else:
+        where = f"the run stays inside the model's validity region ({res['model']['region']})"
+    doc.para(f"{cert} ({verdict}); simulation {sim['status']}: reaching time "
+             f"{_s(mt['reaching_time'])}, ||x(t_end)|| {_fmt(mt['final_state_norm'], 3)}; {where}.")

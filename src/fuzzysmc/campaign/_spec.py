@@ -44,11 +44,11 @@ import numpy as np
 from .._options import REQUIRED, Key, default_of
 
 __all__ = ["Distribution", "CampaignSpec", "RunSample", "sample_run", "spec_digest", "DISTS",
-           "KEYS", "DISTRIBUTION_KEYS", "X0_KEYS"]
+           "CAMPAIGN_KEYS", "DISTRIBUTION_KEYS", "X0_KEYS"]
 
 DISTS = ("uniform", "normal", "choice", "fixed")
 #: the keys of ``[campaign]`` (defaults are the CampaignSpec's)
-KEYS = (
+CAMPAIGN_KEYS = (
     Key("runs", "int", 100, "Number of runs (each of every controller).", low=1),
     Key("seed", "int", 0, "Run i draws from default_rng(SeedSequence([seed, i])).", low=0),
     Key("chunk_size", "int", 50, "Runs per task and per Parquet chunk.", low=1),
@@ -130,15 +130,15 @@ class Distribution:
 class CampaignSpec:
     """A parsed ``[campaign]`` section (see the module docstring)."""
 
-    runs: int = default_of(KEYS, "runs")
-    seed: int = default_of(KEYS, "seed")
-    chunk_size: int = default_of(KEYS, "chunk_size")
-    controllers: tuple = default_of(KEYS, "controllers")
-    step: float | None = default_of(KEYS, "step")
-    horizon: float | None = default_of(KEYS, "horizon")
-    success_norm: float = default_of(KEYS, "success_norm")
-    keep_trajectories: bool = default_of(KEYS, "keep_trajectories")
-    trace_points: int = default_of(KEYS, "trace_points")
+    runs: int = default_of(CAMPAIGN_KEYS, "runs")
+    seed: int = default_of(CAMPAIGN_KEYS, "seed")
+    chunk_size: int = default_of(CAMPAIGN_KEYS, "chunk_size")
+    controllers: tuple = default_of(CAMPAIGN_KEYS, "controllers")
+    step: float | None = default_of(CAMPAIGN_KEYS, "step")
+    horizon: float | None = default_of(CAMPAIGN_KEYS, "horizon")
+    success_norm: float = default_of(CAMPAIGN_KEYS, "success_norm")
+    keep_trajectories: bool = default_of(CAMPAIGN_KEYS, "keep_trajectories")
+    trace_points: int = default_of(CAMPAIGN_KEYS, "trace_points")
     params: tuple = ()  # ((name, Distribution), ...)
     amplitude: Distribution | None = None
     frequency: Distribution | None = None

@@ -13,8 +13,8 @@ import numpy as np
 
 from .._io import write_json_atomic, write_text_atomic
 from ..analysis import _plots as plots
-from ..analysis._report import Document
-from ..analysis._report import fmt as _fmt
+from ..analysis._document import Document
+from ..analysis._document import fmt as _fmt
 from ..design import Verdict
 from ._spec import CampaignSpec
 from ._store import CampaignStore

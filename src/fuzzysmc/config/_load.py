@@ -35,13 +35,13 @@ from .._validate import as_matrix, as_vector
 from ..analysis import CONTROLLERS, ReportOptions
 from ..analysis._claims import Claim
 from ..analysis._compare import CompareOptions
-from ..analysis._study import PaperSpec
+from ..analysis._report import PaperSpec
 from ..campaign import SweepSpec
 from ..campaign._spec import CampaignSpec
 from ..control._options import ControllerOptions
 from ..design._result import DesignOptions
 from ..errors import ConfigError, DimensionError, InputError, ModelError
-from ..fuzzy._membership import KINDS, Complement, MembershipFunction, make_membership
+from ..fuzzy._membership import MEMBERSHIP_KINDS, Complement, MembershipFunction, make_membership
 from ..fuzzy._model import MAX_RULES, TSModel
 from ..guarantee import GuaranteeOptions
 from ..modeling._linearize import JACOBIAN_METHODS, linearize, sdc_model
@@ -109,7 +109,7 @@ RULE_KEYS = (
 #: one membership of a rule
 MEMBERSHIP_KEYS = (
     Key("type", "str", REQUIRED, "A membership kind, or complement (1 - another grade).",
-        choices=lambda: (*KINDS, "complement")),
+        choices=lambda: (*MEMBERSHIP_KINDS, "complement")),
     Key("params", "vector", None, "The kind's parameters (see the membership table)."),
     Key("rule", "str", None, "complement: the name of an earlier rule (its grade on the same "
         "premise)."),
@@ -351,14 +351,14 @@ def _membership(spec: Any, key: str, rule_grades: dict[str, list], j: int) -> Me
         if "of" in spec:
             return Complement(_membership(spec["of"], f"{key}.of", rule_grades, j))
         raise ConfigError("complement needs 'rule' (an earlier rule's name) or 'of'", key=key)
-    if kind not in KINDS:
+    if kind not in MEMBERSHIP_KINDS:
         raise ConfigError(
             f"unknown membership type {kind!r}; expected one of "
-            f"{', '.join([*KINDS, 'complement'])}",
+            f"{', '.join([*MEMBERSHIP_KINDS, 'complement'])}",
             key=f"{key}.type",
         )
     check_keys(spec, _KIND_KEYS, key)
-    pnames = KINDS[kind].params
+    pnames = MEMBERSHIP_KINDS[kind].params
     params = as_vector(spec.get("params"), key=f"{key}.params")
     if params.size != len(pnames):
         raise ConfigError(

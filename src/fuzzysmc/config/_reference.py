@@ -13,14 +13,14 @@ from .._options import Key, keys_of
 from ..analysis import ReportOptions
 from ..analysis._claims import CLAIM_METRICS, Claim
 from ..analysis._compare import CONTROLLERS, CompareOptions
-from ..analysis._study import PaperSpec
+from ..analysis._report import PaperSpec
 from ..campaign import SWEEP_KEYS
-from ..campaign._spec import DISTRIBUTION_KEYS, KEYS, X0_KEYS
+from ..campaign._spec import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS
 from ..control._options import ControllerOptions
 from ..control._switching import SWITCHING
 from ..design._relaxations import RELAXATIONS
 from ..design._result import DesignOptions
-from ..fuzzy._membership import KINDS
+from ..fuzzy._membership import MEMBERSHIP_KINDS
 from ..guarantee import GuaranteeOptions
 from ..plants import EQUATION_KEYS, REGISTRY
 from ..sim._options import SimulationOptions
@@ -70,7 +70,7 @@ SECTION_DOCS: tuple[tuple[str, str, tuple[Key, ...]], ...] = (
     ("[compare]", "`fuzzysmc compare`: the controllers and scenarios compared "
      f"(controllers: {', '.join(CONTROLLERS)}).", keys_of(CompareOptions)),
     ("[campaign]", "`fuzzysmc campaign`: Monte-Carlo runs with uncertain parameters, "
-     "disturbances and initial states.", KEYS),
+     "disturbances and initial states.", CAMPAIGN_KEYS),
     ("distributions", "A number (fixed), or a table: `{ dist = \"uniform\", low = -0.1, high "
      "= 0.1, relative = true }`.", DISTRIBUTION_KEYS),
     ("[campaign.x0]", "Initial states of the campaign's runs.", X0_KEYS),
@@ -107,7 +107,7 @@ def _registry_tables() -> list[str]:
            "Names accepted where a key refers to a registry (an unknown name is refused).", "",
            "### Membership kinds (`type` of a membership)", "",
            "| type | params | grade of z |", "|---|---|---|"]
-    out += [f"| `{k.name}` | {', '.join(k.params)} | {_cell(k.doc)} |" for k in KINDS.values()]
+    out += [f"| `{k.name}` | {', '.join(k.params)} | {_cell(k.doc)} |" for k in MEMBERSHIP_KINDS.values()]
     out += ["| `complement` | `rule` or `of` | 1 - the other grade |", "",
             "### Relaxations (`design.relaxation`)", "", "| name | source |", "|---|---|"]
     out += [f"| `{r.name}` | {_cell(r.citation)} |" for r in RELAXATIONS.values()]

@@ -13,8 +13,8 @@ from .._options import keys_of
 from .._validate import as_vector, eval_number
 from ..analysis._claims import Claim
 from ..analysis._compare import CONTROLLERS, CompareOptions
-from ..analysis._study import PaperSpec
-from ..campaign._spec import DISTRIBUTION_KEYS, KEYS, X0_KEYS, CampaignSpec, Distribution
+from ..analysis._report import PaperSpec
+from ..campaign._spec import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS, CampaignSpec, Distribution
 from ..errors import ConfigError
 from ._parse import check_keys, convert, read_table
 
@@ -113,8 +113,8 @@ def _dist(spec, key: str) -> Distribution:
 
 
 def campaign_spec(table, plant, model, disturbance) -> CampaignSpec:
-    """Parse and check a ``[campaign]`` table (keys declared by ``campaign.spec.KEYS``)."""
-    v = read_table(table, KEYS, "campaign")
+    """Parse and check a ``[campaign]`` table (keys declared by ``campaign.spec.CAMPAIGN_KEYS``)."""
+    v = read_table(table, CAMPAIGN_KEYS, "campaign")
     ctrls = v["controllers"]
     if not ctrls or any(c not in CONTROLLERS for c in ctrls) or len(set(ctrls)) != len(ctrls):
         raise ConfigError(f"expected a list of distinct names from {', '.join(CONTROLLERS)}",

@@ -9,10 +9,10 @@ from .._options import check_fields, documented, option
 from ..errors import InputError
 from ._switching import SWITCHING
 
-__all__ = ["ControllerOptions", "CDOT_MODES", "KINDS"]
+__all__ = ["ControllerOptions", "CDOT_MODES", "CONTROLLER_KINDS"]
 
 CDOT_MODES = ("exact", "robust", "none")
-KINDS = ("adaptive_smc",)
+CONTROLLER_KINDS = ("adaptive_smc",)
 
 
 def _switching_names() -> tuple[str, ...]:
@@ -25,7 +25,7 @@ class ControllerOptions:
     """Adaptive fuzzy SMC, global law (21) with adaptive laws (22) (the ``[controller]``
     section; each field is declared once, this docstring's Attributes are generated)."""
 
-    kind: str = option("adaptive_smc", "The controller.", choices=KINDS)
+    kind: str = option("adaptive_smc", "The controller.", choices=CONTROLLER_KINDS)
     gamma0: float = option(0.001, "Adaptation rate of rho0_hat (0 freezes the gain: the "
                            "non-adaptive baseline).", low=0.0, equation="(22)")
     gamma1: float = option(0.1, "Adaptation rate of rho1_hat.", low=0.0, equation="(22)")

@@ -21,18 +21,18 @@ from .._options import check_fields, documented, option
 from ..errors import InputError
 from ._rank import RankProof
 from ._relaxations import RELAXATIONS, relaxation_names
-from ._solvers import SOLVERS as _SOLVER_NAMES
+from ._solvers import CVXPY_SOLVER_NAMES
 from ._verdict import DESIGN_VERDICTS, Verdict
 
 __all__ = ["DesignOptions", "LMIProof", "GridDiagnostics", "Certificate", "DesignResult",
-           "METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
+           "SURFACE_METHODS", "OBJECTIVES", "VERDICTS", "surface_matrices"]
 
-METHODS = ("corrected", "paper")
+SURFACE_METHODS = ("corrected", "paper")
 OBJECTIVES = ("margin", "decay", "condition", "roa")
 VERDICTS = tuple(str(v) for v in DESIGN_VERDICTS)
 
 
-SOLVERS = tuple(_SOLVER_NAMES.values())
+SOLVERS = tuple(CVXPY_SOLVER_NAMES.values())
 
 
 def surface_matrices(method: str, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,7 +69,7 @@ class DesignOptions:
 
     method: str = option(
         "corrected", "``corrected``: the certified surface of docs/theory.md section 3; "
-        "``paper``: Theorem 1, LMI (6) and its surface C of (5) as printed.", choices=METHODS,
+        "``paper``: Theorem 1, LMI (6) and its surface C of (5) as printed.", choices=SURFACE_METHODS,
         equation="Theorem 1, (5), (6)")
     objective: str = option(
         "margin", "``margin``: maximise t in every LMI <= -t I, then polish; ``decay``: "
@@ -387,7 +387,7 @@ class DesignResult:
 
         try:
             method = d["method"]
-            if method not in METHODS:
+            if method not in SURFACE_METHODS:
                 raise InputError(f"unknown method {method!r}", file=source, name="method")
             for entry, kind in (("relaxation", str), ("slacks", dict), ("scaling", dict),
                                 ("extra", dict), ("attempts", list), ("diagnosis", list),

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from ..errors import SolverUnavailableError
 
-__all__ = ["SOLVERS", "resolve_solver"]
+__all__ = ["CVXPY_SOLVER_NAMES", "resolve_solver"]
 
 #: Supported conic solvers and the pip package that provides each.
-SOLVERS = {"CLARABEL": "clarabel", "SCS": "scs", "CVXOPT": "cvxopt", "MOSEK": "mosek"}
+CVXPY_SOLVER_NAMES = {"CLARABEL": "clarabel", "SCS": "scs", "CVXOPT": "cvxopt", "MOSEK": "mosek"}
 
 
 def resolve_solver(name: str) -> str:
@@ -21,12 +21,12 @@ def resolve_solver(name: str) -> str:
     import cvxpy as cp
 
     key = str(name).upper()
-    if key not in SOLVERS:
+    if key not in CVXPY_SOLVER_NAMES:
         raise SolverUnavailableError(
-            f"unknown solver {name!r}; expected one of {', '.join(s.lower() for s in SOLVERS)}"
+            f"unknown solver {name!r}; expected one of {', '.join(s.lower() for s in CVXPY_SOLVER_NAMES)}"
         )
     if key not in cp.installed_solvers():
         raise SolverUnavailableError(
-            f"solver {name!r} is not installed: pip install {SOLVERS[key]}"
+            f"solver {name!r} is not installed: pip install {CVXPY_SOLVER_NAMES[key]}"
         )
     return key

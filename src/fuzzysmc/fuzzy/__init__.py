@@ -2,7 +2,7 @@
 
 from ._bounds import grade_bounds, grade_rate_bounds
 from ._membership import (
-    KINDS,
+    MEMBERSHIP_KINDS,
     Complement,
     DSigmoid,
     Gaussian,
@@ -30,7 +30,7 @@ __all__ = [
     "Complement",
     "Membership",
     "MembershipKind",
-    "KINDS",
+    "MEMBERSHIP_KINDS",
     "make_membership",
     "TSModel",
     "PremiseMap",

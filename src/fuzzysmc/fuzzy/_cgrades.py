@@ -2,7 +2,7 @@
 
 One function per model, ``static inline int NAME(const double *x, const double *par, double *h,
 double *dh)``: the distinct membership functions of the model's :class:`GradeTable` are
-evaluated once each through their registry C form (:data:`fuzzysmc.fuzzy._membership.KINDS`),
+evaluated once each through their registry C form (:data:`fuzzysmc.fuzzy._membership.MEMBERSHIP_KINDS`),
 multiplied per rule (product t-norm), normalised; returns 0 where every weight is zero. The
 parameters are read from ``par`` (U x 4, row-major) at run time, so one compiled function serves
 every parameter set of the structure. Used by the closed-loop engine, the T-S plant and the
@@ -11,7 +11,7 @@ exported controllers.
 
 from __future__ import annotations
 
-from ._membership import KINDS, N_PARAMS
+from ._membership import MEMBERSHIP_KINDS, N_PARAMS
 from ._model import GradeTable, TSModel
 
 __all__ = ["grades_c", "premise_sources"]
@@ -45,7 +45,7 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
                   f"    {{ const fz_real *p = par + {N_PARAMS * q}; "
                   f"const fz_real z = z{table.premise[q]};",
                   "      fz_real g, dg;",
-                  "      " + KINDS[kind].c_code.replace("\n", "\n      "),
+                  "      " + MEMBERSHIP_KINDS[kind].c_code.replace("\n", "\n      "),
                   f"      g{q} = g; gd{q} = dg; }}"]
     for i in range(r):
         facs = []

@@ -1,6 +1,6 @@
 """Membership functions with exact derivatives (MATLAB Fuzzy Logic Toolbox naming).
 
-``KINDS`` is the one registry of membership kinds (scipy ``METHODS`` style): each entry carries
+``MEMBERSHIP_KINDS`` is the one registry of membership kinds (scipy ``METHODS`` style): each entry carries
 the parameter names, a parameter check, the NumPy grade and derivative, and the C form of both
 that the compiled engine and the exported controllers paste in (:mod:`fuzzysmc.sim._cgen`).
 Every class below evaluates through its registry entry, so a kind is written in exactly two
@@ -26,7 +26,7 @@ from .._registry import lookup
 
 __all__ = [
     "MembershipKind",
-    "KINDS",
+    "MEMBERSHIP_KINDS",
     "get_kind",
     "MembershipFunction",
     "Sigmoid",
@@ -304,7 +304,7 @@ def _ramp_slope(lo, hi, *sides):
     return worst
 
 
-KINDS: dict[str, MembershipKind] = {
+MEMBERSHIP_KINDS: dict[str, MembershipKind] = {
     "sigmf": MembershipKind(
         "sigmf", ("a", "c"), _sig, _sigmf_d,
         "{ fz_real s = fz_sig(z, p[0], p[1]); g = s; dg = p[0] * s * (FZ_R(1.0) - s); }", _ok,
@@ -355,7 +355,7 @@ KINDS: dict[str, MembershipKind] = {
 
 def get_kind(name: str) -> MembershipKind:
     """The registry entry ``name``; InputError naming the valid ones otherwise."""
-    return lookup(KINDS, name, "membership type", also=("complement",))
+    return lookup(MEMBERSHIP_KINDS, name, "membership type", also=("complement",))
 
 
 def _g(v: float) -> str:
@@ -391,13 +391,13 @@ class MembershipFunction:
         raise NotImplementedError
 
     def _value(self, z: np.ndarray) -> np.ndarray:
-        return KINDS[self.kind].value(z, *self._params())
+        return MEMBERSHIP_KINDS[self.kind].value(z, *self._params())
 
     def _derivative(self, z: np.ndarray) -> np.ndarray:
-        return KINDS[self.kind].derivative(z, *self._params())
+        return MEMBERSHIP_KINDS[self.kind].derivative(z, *self._params())
 
     def __post_init__(self):
-        KINDS[self.kind].check(*self._params())
+        MEMBERSHIP_KINDS[self.kind].check(*self._params())
 
     def encode(self) -> tuple[str, np.ndarray, bool]:
         """For the compiled engine: ``(kind name, params (4,), negate)``."""
@@ -414,7 +414,7 @@ class MembershipFunction:
         """Proved (outward-rounded) bounds of the grade on each interval [lo_k, hi_k]
         (:attr:`MembershipKind.bounds`); [0, 1] when the kind gives none."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-        kind = KINDS.get(self.kind)
+        kind = MEMBERSHIP_KINDS.get(self.kind)
         if kind is None or kind.bounds is None:
             return np.zeros(lo.shape), np.ones(lo.shape)
         return kind.bounds(lo, hi, *self._params())
@@ -422,14 +422,14 @@ class MembershipFunction:
     def slope(self, lo: float = -np.inf, hi: float = np.inf) -> float:
         """A proved bound on |dM/dz| for every z in [lo, hi] (:attr:`MembershipKind.slope`;
         inf when the kind gives none)."""
-        kind = KINDS.get(self.kind)
+        kind = MEMBERSHIP_KINDS.get(self.kind)
         if kind is None or kind.slope is None:
             return float("inf")
         return float(kind.slope(float(lo), float(hi), *self._params()))
 
     def describe(self) -> str:
         """One line, e.g. ``psigmf(a1=-2, c1=-0.5236, a2=2, c2=0.5236)``."""
-        names = KINDS[self.kind].params
+        names = MEMBERSHIP_KINDS[self.kind].params
         return f"{self.kind}(" + ", ".join(f"{n}={_g(v)}" for n, v in zip(
             names, self._params(), strict=True)) + ")"
 
@@ -565,7 +565,7 @@ class Complement(MembershipFunction):
 @dataclass(frozen=True)
 class Membership(MembershipFunction):
     """Any registry kind by name, with its parameters (what a config builds for a kind without
-    a named class, e.g. one added to :data:`KINDS`)."""
+    a named class, e.g. one added to :data:`MEMBERSHIP_KINDS`)."""
 
     name: str
     params: tuple

@@ -37,7 +37,7 @@ class GradeTable:
     Attributes
     ----------
     kinds : tuple of str, length U
-        Registry names (:data:`fuzzysmc.fuzzy._membership.KINDS`).
+        Registry names (:data:`fuzzysmc.fuzzy._membership.MEMBERSHIP_KINDS`).
     premise : tuple of int, length U
         Premise index j (0..p-1) each entry reads.
     params : ndarray, shape (U, 4)

@@ -14,7 +14,7 @@ depends on the structure: the sizes as ``#define`` (every loop gets a compile-ti
 count), the status codes (:class:`~fuzzysmc.sim._status.Status`), the switching function
 ``FZ_SWITCH``, the integrator's stages (:func:`~fuzzysmc.sim._integrators.tableau_c`), the
 grade function (:mod:`fuzzysmc.fuzzy._cgrades`) and the law (the written-out form of
-:mod:`fuzzysmc.sim._claw` or ``fz_law.h``). The exported controllers of
+:mod:`fuzzysmc.sim._unrolled_law` or ``fz_law.h``). The exported controllers of
 :mod:`fuzzysmc.deploy` use :func:`law_unit`, so the engine, the export and the FMU run one law.
 """
 
@@ -26,9 +26,9 @@ from .._ccode import CField, CStruct, CType, fixed_c
 from ..control._options import CDOT_MODES
 from ..control._switching import get_switching
 from ..fuzzy._membership import sigmoid_c
-from ._claw import can_unroll, unrolled_law_c
 from ._integrators import get_integrator, tableau_c
 from ._status import status_defines
+from ._unrolled_law import can_unroll, unrolled_law_c
 
 __all__ = ["LoopSpec", "FZ_IN", "FZ_OUT", "LAW_FIELDS", "DISTURBANCE_FIELDS", "render",
            "law_unit", "sizes_c", "switch_c", "cdef", "stepper_source",
@@ -47,7 +47,7 @@ FZ_IN = CStruct("fz_in", tuple(CField(*f) for f in (
     ("W", _RS, "W, (n, n)"),
     ("Z", _RS, "premise rates z' = Z x, (p, n)"),
     ("K", _RS, "feedback gains K_i, (r, m, n)"),
-    ("PC", _RS, "rule-pair products of the written-out law (fuzzysmc.sim._claw)"),
+    ("PC", _RS, "rule-pair products of the written-out law (fuzzysmc.sim._unrolled_law)"),
     ("upar", _RS, "membership parameters, (U, 4)"),
     ("plant_p", _RS, "plant parameters"),
     ("gamma0", _R, "adaptation rate of rho0 (22)"),
@@ -127,8 +127,8 @@ class LoopSpec:
     plant : str
         C of ``fz_plant(t, x, u, d, p, out)`` and anything it needs before it.
     unroll : bool or None
-        Write the law out (:mod:`fuzzysmc.sim._claw`) or use its looping form; None: written
-        out for small structures (:func:`fuzzysmc.sim._claw.can_unroll`).
+        Write the law out (:mod:`fuzzysmc.sim._unrolled_law`) or use its looping form; None: written
+        out for small structures (:func:`fuzzysmc.sim._unrolled_law.can_unroll`).
     integrator : str
         A name of :data:`fuzzysmc.sim._integrators.INTEGRATORS`.
     """

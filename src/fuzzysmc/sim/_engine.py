@@ -28,12 +28,12 @@ from ..plants._ts_plant import TSPlant
 from ._cbuild import NoCompilerError, load_library
 from ._cbuild import ffi as cffi_ffi
 from ._cgen import CDEF, FZ_IN, FZ_OUT, LAW_FIELDS, LoopSpec, render
-from ._claw import law_products, uses_products
 from ._disturbance import Disturbance, DisturbanceData
 from ._metrics import metrics_from_kernel, region_metrics
 from ._options import SimulationOptions, record_every, steps_per_period
 from ._result import SimulationResult
 from ._status import Status
+from ._unrolled_law import law_products, uses_products
 
 log = logging.getLogger(__name__)
 
@@ -346,7 +346,7 @@ def simulate(plant: Plant | None, controller: ControllerSpec, sim: SimulationOpt
     try:
         loop = prepare(plant, controller, sim, disturbance, x0=x0)
     except NoCompilerError as exc:
-        from ._reference import reference_result
+        from ._numpy_loop import reference_result
 
         log.warning("%s: running the NumPy reference engine instead (slow)", exc)
         return reference_result(plant, controller, sim, disturbance, x0=x0)

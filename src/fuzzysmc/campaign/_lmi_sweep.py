@@ -36,9 +36,9 @@ from ..design import get_relaxation as _get_relaxation
 from ..errors import InputError
 from ._runner import CampaignProgress, check_executor, dask_client
 
-__all__ = ["SweepSpec", "run_sweep", "sweep_points", "TARGETS", "SWEEP_KEYS"]
+__all__ = ["SweepSpec", "run_sweep", "sweep_points", "SWEEP_TARGETS", "SWEEP_KEYS"]
 
-TARGETS = ("pdc", "surface")
+SWEEP_TARGETS = ("pdc", "surface")
 
 #: the keys of ``[sweep]`` (defaults are the SweepSpec's)
 SWEEP_KEYS = (
@@ -49,7 +49,7 @@ SWEEP_KEYS = (
         choices=lambda: tuple(RELAXATIONS)),
     Key("target", "str", "pdc", "pdc: the PDC stabilisation condition (the double sum); "
         "surface: the corrected sliding-surface design (also needs the rank proof of B(h)).",
-        choices=TARGETS),
+        choices=SWEEP_TARGETS),
     Key("min_margin", "float", 1e-7, "A best margin t* at or below this is infeasible "
         "(normalised, with t I <= X <= I).", low=0.0, low_open=True),
     Key("cert_tol", "float", 1e-8, "Threshold of the NumPy recheck of the LMIs (normalised).",
