@@ -34,13 +34,13 @@ from ..modeling._linearize import linearize
 from ..sim import feedback_controller, simulate, smc_controller
 from . import _plots as plots
 from ._document import Document
-from ._document import fmt as _fmt
+from ._document import format_number as _fmt
 
-__all__ = ["CompareOptions", "run_comparison", "build_controllers", "outcome", "CONTROLLERS",
-           "LABELS", "DesignFailure"]
+__all__ = ["CompareOptions", "run_comparison", "build_controllers", "run_outcome", "CONTROLLERS",
+           "CONTROLLER_LABELS", "DesignFailure"]
 
 CONTROLLERS = ("adaptive_smc", "identical_b_smc", "fixed_gain_smc", "pdc", "lqr")
-LABELS = {
+CONTROLLER_LABELS = {
     "adaptive_smc": "adaptive fuzzy SMC (corrected surface)",
     "identical_b_smc": "fuzzy SMC, identical B (average)",
     "fixed_gain_smc": "SMC, fixed switching gain",
@@ -98,7 +98,7 @@ class DesignFailure:
         return (self.message,)
 
 
-def outcome(res, umax: float, tol: float = 1e-2) -> str:
+def run_outcome(res, umax: float, tol: float = 1e-2) -> str:
     """Run status of the module docstring: converged (||x(t_end)|| < ``tol``), not converged,
     diverged, actuator-saturated, failed; ``", left the model's region"`` is appended when the
     run left the controller model's validity region (its certificate does not cover that)."""
@@ -158,22 +158,23 @@ def _controller_specs(cfg, opts: CompareOptions, designs: dict,
     corr = designs["corrected"]
     for name in opts.controllers:
         if name == "adaptive_smc":
-            specs[name] = smc_controller(model, corr, ctrl, label=LABELS[name],
+            specs[name] = smc_controller(model, corr, ctrl, label=CONTROLLER_LABELS[name],
                                          allow_uncertified=True) \
                 if corr.certified or allow_uncertified else corr
         elif name == "identical_b_smc":
             mb, db = designs["identical_b_model"], designs["identical_b"]
-            specs[name] = smc_controller(mb, db, ctrl, label=LABELS[name], allow_uncertified=True) \
-                if db.certified or allow_uncertified else db
+            specs[name] = (smc_controller(mb, db, ctrl, label=CONTROLLER_LABELS[name],
+                                          allow_uncertified=True)
+                           if db.certified or allow_uncertified else db)
         elif name == "fixed_gain_smc":
             specs[name] = None  # built after the bisection
         elif name == "pdc":
             pdc = designs["pdc"]
-            specs[name] = feedback_controller(model, pdc.K, ctrl, label=LABELS[name],
+            specs[name] = feedback_controller(model, pdc.K, ctrl, label=CONTROLLER_LABELS[name],
                                               verdict=pdc.design.verdict) \
                 if pdc.design.certified or allow_uncertified else pdc.design
         elif name == "lqr":
-            specs[name] = (feedback_controller(model, designs["lqr_K"], ctrl, label=LABELS[name])
+            specs[name] = (feedback_controller(model, designs["lqr_K"], ctrl, label=CONTROLLER_LABELS[name])
                            if designs["lqr_K"] is not None else designs["lqr_failure"])
     return specs
 
@@ -186,7 +187,7 @@ def _fixed_gain(cfg, opts: CompareOptions, corr) -> dict:
     def converges(k: float) -> bool:
         spec = smc_controller(cfg.model, corr, replace(base, rho0=(k, 0.0)))
         res = simulate(cfg.plant, spec, cfg.simulation, cfg.disturbance)
-        return outcome(res, opts.umax) == "converged" and res.metrics["reaching_time"] is not None
+        return run_outcome(res, opts.umax) == "converged" and res.metrics["reaching_time"] is not None
 
     if converges(0.0):
         return {"gain": 0.0, "bracket": [0.0, 0.0], "found": True, "epsilon": opts.fixed_epsilon}
@@ -252,7 +253,7 @@ def build_controllers(cfg, opts: CompareOptions, *, only_listed: bool = False,
                             rho0=(fixed["gain"], 0.0), umax=opts.umax)
             specs["fixed_gain_smc"] = smc_controller(
                 model, designs["corrected"], fctrl,
-                label=f"{LABELS['fixed_gain_smc']} {fixed['gain']:.3g}")
+                label=f"{CONTROLLER_LABELS['fixed_gain_smc']} {fixed['gain']:.3g}")
         elif not designs["corrected"].certified:
             specs["fixed_gain_smc"] = designs["corrected"]
         else:
@@ -287,7 +288,7 @@ def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
     for sc in scenarios:
         results = {}
         for name, spec in specs.items():
-            row = {"scenario": sc["name"], "controller": name, "label": LABELS[name]}
+            row = {"scenario": sc["name"], "controller": name, "label": CONTROLLER_LABELS[name]}
             if not hasattr(spec, "kind"):  # a DesignResult that is not certified
                 row.update({"status": f"design {spec.verdict}", "metrics": None,
                             "certificate": None if spec.certificate is None
@@ -296,7 +297,7 @@ def run_comparison(cfg, out: Path, opts: CompareOptions | None = None, *,
             else:
                 res = simulate(sc["plant"], spec, cfg.simulation, sc["disturbance"])
                 results[name] = res
-                row.update({"status": outcome(res, opts.umax), "sim_status": res.status,
+                row.update({"status": run_outcome(res, opts.umax), "sim_status": res.status,
                             "message": res.message, "metrics": res.metrics,
                             "design_verdict": spec.verdict,
                             "certified": None if spec.verdict == Verdict.NONE else spec.certified})

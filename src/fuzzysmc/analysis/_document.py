@@ -7,10 +7,10 @@ import base64
 import html
 from pathlib import Path
 
-__all__ = ["Document", "fmt"]
+__all__ = ["Document", "format_number"]
 
 
-def fmt(x, digits: int = 4) -> str:
+def format_number(x, digits: int = 4) -> str:
     """A number for a report: ``digits`` significant digits, "n/a" for None or non-finite,
     "0" rather than "-0", "yes"/"no" for booleans, strings as they are."""
     import math

@@ -13,10 +13,10 @@ import numpy as np  # noqa: E402
 
 from .._io import write_bytes_atomic  # noqa: E402
 
-__all__ = ["STYLE", "save", "fig_overlay", "fig_states", "fig_control", "fig_sliding", "fig_gains",
+__all__ = ["PLOT_STYLE", "save", "fig_overlay", "fig_states", "fig_control", "fig_sliding", "fig_gains",
            "fig_memberships", "fig_paper_surface"]
 
-STYLE = {
+PLOT_STYLE = {
     "figure.dpi": 110,
     "savefig.dpi": 130,
     "axes.grid": True,
@@ -50,7 +50,7 @@ def save(fig, path: Path, formats=("png",)) -> list[str]:
 def _undrawable(fmt: str, meta: dict) -> io.BytesIO:
     """A figure that says why the real one could not be drawn (values too large to place
     ticks; the numbers are in the report and the data files)."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig = plt.figure(figsize=(6, 1.2))
         fig.text(0.5, 0.5, "not drawn: the values are too large to plot (beyond about 1e300); "
                  "see the data files", ha="center", va="center")
@@ -68,7 +68,7 @@ def _label(res, i: int) -> str:
 
 def fig_states(res, title: str):
     """Figure 1: x1..xn against time, one panel each."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         n = res.x.shape[1]
         fig, axes = plt.subplots(n, 1, figsize=(7, 1.7 * n + 0.6), sharex=True,
                                  layout="constrained")
@@ -82,7 +82,7 @@ def fig_states(res, title: str):
 
 def fig_control(res, title: str):
     """Figure 2: the control input u(t)."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for k in range(res.u.shape[1]):
             name = res.input_names[k] if res.input_names else f"u{k + 1}"
@@ -98,7 +98,7 @@ def fig_control(res, title: str):
 
 def fig_sliding(res, reaching_time, band: float):
     """S(t) with the reaching band and the reaching time marked."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for k in range(res.S.shape[1]):
             ax.plot(res.t, res.S[:, k], color=f"C{k}", label=f"S{k + 1}")
@@ -115,7 +115,7 @@ def fig_sliding(res, reaching_time, band: float):
 
 def fig_gains(res):
     """Adaptive gains rho0_hat, rho1_hat of (22)."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         ax.plot(res.t, res.rho[:, 0], label="rho0_hat")
         ax.plot(res.t, res.rho[:, 1], label="rho1_hat")
@@ -128,7 +128,7 @@ def fig_gains(res):
 
 def fig_memberships(res, rule_names):
     """Normalised grades h_i(t)."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for i in range(res.h.shape[1]):
             ax.plot(res.t, res.h[:, i], label=f"h{i + 1} ({rule_names[i]})")
@@ -142,7 +142,7 @@ def fig_memberships(res, rule_names):
 
 def fig_paper_surface(res_paper, res_corrected, state_indices=(0, 2)):
     """The same scenario on the paper's surface (Theorem 1) and on the corrected one."""
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         k = len(state_indices) + 1
         fig, axes = plt.subplots(k, 1, figsize=(7, 2.0 * k + 0.6), sharex=True,
                                  layout="constrained")
@@ -168,7 +168,7 @@ def fig_overlay(results: dict, title: str, state_indices=(0, 2)):
     """x1, x3 and u of several controllers on one scenario (``results``: label -> result)."""
     first = next(iter(results.values()))
     idx = [i for i in state_indices if i < first.x.shape[1]]
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         k = len(idx) + 1
         fig, axes = plt.subplots(k, 1, figsize=(7.5, 2.1 * k + 1.0), sharex=True,
                                  layout="constrained")

@@ -35,7 +35,7 @@ from . import _plots as plots
 from ._claims import evaluate_claims
 from ._compare import overlay_states
 from ._document import Document
-from ._document import fmt as _fmt
+from ._document import format_number as _fmt
 from ._guarantee import smc_set
 
 __all__ = ["PaperSpec", "ReportOptions", "ReportOutcome", "run_report", "build_report",

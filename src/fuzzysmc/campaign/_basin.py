@@ -288,13 +288,13 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
-    from ..analysis._plots import STYLE
+    from ..analysis._plots import PLOT_STYLE
 
     names = list(summary["controllers"])
     xs, ys = (np.array(v) for v in summary["axes"])
     plane = summary["plane_index"]
     others = np.array(summary["others"])
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 4.6),
                                  squeeze=False, layout="constrained")
         for ax, name in zip(axes[0], names, strict=True):

@@ -296,11 +296,11 @@ def _figure(root, spec: SweepSpec, summary: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..analysis._plots import STYLE
+    from ..analysis._plots import PLOT_STYLE
 
     names = [p["name"] for p in summary["parameters"]]
     pts = summary["points"]
-    with plt.rc_context(STYLE):
+    with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(6.4, 5.2))
         order = sorted(spec.relaxations, key=lambda r: -summary["counts"][r])
         for k, r in enumerate(order):

@@ -56,7 +56,7 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None,
     InputError
         When no fixed gain exists below ``compare.gain_max``.
     """
-    from ..analysis._compare import LABELS, build_controllers
+    from ..analysis._compare import CONTROLLER_LABELS, build_controllers
 
     if cfg.simulation.x0 is None and spec.x0_mode == "fixed":
         raise InputError("a campaign needs [simulation] x0 or a [campaign.x0] set",
@@ -76,7 +76,7 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None,
             require_certified(c, what=f"design of controller {name!r}")
         variant = "identical_b" if name == "identical_b_smc" else "config"
         defs.append(ControllerDef.from_spec(name, c, model=variant,
-                                            label=c.label or LABELS[name]))
+                                            label=c.label or CONTROLLER_LABELS[name]))
     sim = cfg.simulation
     sim = replace(sim, step=spec.step or sim.step, horizon=spec.horizon or sim.horizon)
     n_steps = sim.n_steps

@@ -14,7 +14,7 @@ import numpy as np
 from .._io import write_json_atomic, write_text_atomic
 from ..analysis import _plots as plots
 from ..analysis._document import Document
-from ..analysis._document import fmt as _fmt
+from ..analysis._document import format_number as _fmt
 from ..design import Verdict
 from ._spec import CampaignSpec
 from ._store import CampaignStore
@@ -113,7 +113,7 @@ def _figures(store: CampaignStore, table, plan: CampaignPlan) -> dict:
     T = table.schema.field("x1_trace").type.list_size
     t = np.arange(T) * sim.record_every * sim.step
     names = {}
-    with plt.rc_context(plots.STYLE):
+    with plt.rc_context(plots.PLOT_STYLE):
         fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
         for c in plan.controllers:
             sel = ctrl == c.name

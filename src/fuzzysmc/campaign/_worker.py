@@ -166,7 +166,7 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
         ``{"chunk": k, "columns": {name: array}, "steps": int, "seconds": float}``; rows
         ordered by run index, then controller (the plan's order).
     """
-    from ..analysis._compare import outcome
+    from ..analysis._compare import run_outcome
 
     prep = prepared(plan)
     spec = prep.spec
@@ -186,7 +186,7 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
             res = run(loop, plant_p=sample.plant_p, x0=sample.x0, dist=dist)
             steps += int(res.info["steps"])
             row = {"run": i, "controller": c.name,
-                   "outcome": outcome(res, prep.umax[c.name], spec.success_norm),
+                   "outcome": run_outcome(res, prep.umax[c.name], spec.success_norm),
                    "status": res.status, "t_end": float(res.t_end), **sample.values}
             for key in METRIC_KEYS:
                 v = res.metrics[key]
