@@ -107,15 +107,21 @@ SUBPACKAGES = ("fuzzy", "plants", "modeling", "design", "control", "sim", "analy
 def constants_table() -> str:
     """The registries and constants of the subpackages, with their entries."""
     import importlib
+    import inspect
 
     rows = ["| name | entries |", "|---|---|"]
     for pkg in SUBPACKAGES:
         module = importlib.import_module(f"fuzzysmc.{pkg}")
         for name in module.__all__:
             obj = getattr(module, name)
-            if isinstance(obj, type) or callable(obj):
+            if isinstance(obj, type) or callable(obj) or inspect.ismodule(obj):
                 continue
-            items = [getattr(k, "name", k) for k in obj]
+            if hasattr(obj, "names"):  # a typed C struct: its fields
+                items = list(obj.names)
+            elif isinstance(obj, str | int | float):
+                items = [obj]
+            else:
+                items = [getattr(k, "name", k) for k in obj]
             rows.append(f"| `fuzzysmc.{pkg}.{name}` | {', '.join(f'`{i}`' for i in items)} |")
     return "\n".join(rows) + "\n"
 

@@ -68,6 +68,9 @@ def _imports(path: Path, module: str, is_pkg: bool):
                 target = node.module or ""
             if target.split(".")[0] == "fuzzysmc":
                 yield node.lineno, target
+                for alias in node.names:  # a private module taken from its package
+                    if alias.name.startswith("_") and not alias.name.startswith("__"):
+                        yield node.lineno, f"{target}.{alias.name}"
         elif isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == "fuzzysmc":
@@ -95,6 +98,37 @@ def test_the_layering_test_catches_an_upward_import(tmp_path):
     bad.write_text("from ..sim import simulate\n")
     found = [t for _, t in _imports(bad, "fuzzysmc.fuzzy._bad", False)]
     assert found == ["fuzzysmc.sim"] and RANK[_layer_of(found[0])] > RANK["fuzzy"]
+
+
+def _private_reach(module: str, target: str) -> bool:
+    """Whether ``target`` is a private module of another package than ``module``'s
+    (``fuzzysmc.sim._engine`` from ``fuzzysmc.deploy._c``); the root layer's own modules
+    (``fuzzysmc._io``...) are the base every package builds on, not another package's."""
+    parts = target.split(".")
+    return (len(parts) >= 3 and parts[1] in SUBPACKAGES and parts[2].startswith("_")
+            and _layer_of(module) != parts[1])
+
+
+def test_packages_import_each_other_through_public_names_only():
+    """A package is used through the names of its ``__init__`` (issue «architecture», item 4):
+    ``from ..sim import simulate``, never ``from ..sim._engine import simulate``."""
+    reaching = []
+    for path, module, is_pkg in _modules():
+        for line, target in _imports(path, module, is_pkg):
+            if _private_reach(module, target):
+                reaching.append(f"{path.relative_to(ROOT)}:{line} imports {target}")
+    assert not reaching, "imports of other packages' private modules:\n" + "\n".join(reaching)
+
+
+def test_the_public_names_test_catches_a_private_import(tmp_path):
+    bad = tmp_path / "fuzzysmc" / "deploy" / "_bad.py"
+    bad.parent.mkdir(parents=True)
+    bad.write_text("from ..sim._engine import run\nfrom ..sim import simulate\n"
+                   "from .._io import OutputFolder\nfrom ._c import controller_c\n"
+                   "from ..analysis import _plots as plots\n")
+    found = [t for _, t in _imports(bad, "fuzzysmc.deploy._bad", False)
+             if _private_reach("fuzzysmc.deploy._bad", t)]
+    assert found == ["fuzzysmc.sim._engine", "fuzzysmc.analysis._plots"]
 
 
 def _calls(path: Path, names: set[str]):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fuzzysmc._ccode import CField, CStruct, CType, fixed_c, real_literal
-from fuzzysmc.sim._cbuild import ffi, find_compiler, load_library
+from fuzzysmc.sim._cbuild import cffi_for, find_compiler, load_library
 from fuzzysmc.sim._cgen import FZ_IN, FZ_OUT, LoopSpec, cdef, render, sizes_c, switch_c
 from fuzzysmc.sim._integrators import INTEGRATORS, get_integrator, tableau_c
 from fuzzysmc.sim._status import Status, status_defines
@@ -36,7 +36,7 @@ def _linalg_lib(nu: int, nx: int = 3, nr: int = 2, np_: int = 2):
         "void t_grade_rates(const double *Z, const double *x, const double *dh, double *hd)"
         " { fz_grade_rates(Z, x, dh, hd); }",
     ])
-    return ffi(_LINALG_CDEF), load_library(src, what="fz_linalg test", cdef=_LINALG_CDEF)
+    return cffi_for(_LINALG_CDEF), load_library(src, what="fz_linalg test", cdef=_LINALG_CDEF)
 
 
 def _p(f, a):
@@ -105,7 +105,7 @@ void t_step(double *y, double t, double dt, double lam, int steps)
     }
 }
 """])
-    f = ffi(_RK_CDEF)
+    f = cffi_for(_RK_CDEF)
     lib = load_library(src, what="tableau test", cdef=_RK_CDEF)
 
     def python(y, dt, steps, lam):
@@ -173,7 +173,7 @@ def test_a_struct_field_left_unset_is_refused():
     """The check the typed description exists for: a slot never written (the plant FMU's
     der(x) read 0) cannot happen in a struct filled from Python."""
     s = CStruct("t_in", (CField("a", CType.REAL, "a"), CField("v", CType.REALS, "v")))
-    f = ffi("typedef double fz_real;\n" + s.typedef())
+    f = cffi_for("typedef double fz_real;\n" + s.typedef())
     with pytest.raises(KeyError, match="fields not set: v"):
         s.fill(f, {"a": 1.0})
     with pytest.raises(KeyError, match="not fields: b"):

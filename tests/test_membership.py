@@ -58,7 +58,7 @@ def test_c_form_of_every_kind_equals_numpy(name):
     # each registry entry's C form (grade and derivative), compiled, against its NumPy form
     from fuzzysmc._ccode import fixed_c
     from fuzzysmc.fuzzy._membership import MEMBERSHIP_KINDS, make_membership, sigmoid_c
-    from fuzzysmc.sim._cbuild import ffi, load_library
+    from fuzzysmc.sim._cbuild import cffi_for, load_library
 
     assert set(EXAMPLES) == set(MEMBERSHIP_KINDS)  # a new kind needs an example here
     cdef = "void eval(const double *p, const double *z, double *g, double *dg, long count);"
@@ -66,7 +66,7 @@ def test_c_form_of_every_kind_equals_numpy(name):
            "double *gv, double *dgv, long count) { for (long k = 0; k < count; k++) { "
            "double z = zv[k], g, dg; " + MEMBERSHIP_KINDS[name].c_code + " gv[k] = g; dgv[k] = dg; } }\n")
     lib = load_library(src, what=f"{name} test", cdef=cdef)
-    f = ffi(cdef)
+    f = cffi_for(cdef)
     params = np.zeros(4)
     params[: len(EXAMPLES[name])] = EXAMPLES[name]
     z = np.linspace(-3, 3, 301) + 1e-4

@@ -47,7 +47,7 @@ def test_builtin_plant_equals_independent_reference():
 
 def test_builtin_plant_c_equals_numpy():
     # the plant's C (printed from the same equations), compiled, against its NumPy form
-    from fuzzysmc.sim._cbuild import ffi, load_library
+    from fuzzysmc.sim._cbuild import cffi_for, load_library
 
     p = CartPendulum()
     cdef = "void eval(const double *x, const double *u, const double *d, const double *p, double *out);"
@@ -55,7 +55,7 @@ def test_builtin_plant_c_equals_numpy():
            + "void eval(const double *x, const double *u, const double *d, const double *p, "
              "double *out) { fz_plant(0.0, x, u, d, p, out); }\n")
     lib = load_library(src, what="plant test", cdef=cdef)
-    f = ffi(cdef)
+    f = cffi_for(cdef)
     rng = np.random.default_rng(6)
     pv = p.param_vector()
     for _ in range(20):

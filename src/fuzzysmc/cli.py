@@ -462,7 +462,7 @@ def _controller_for(cfg, design_res, allow_uncertified: bool):
 def _cmd_simulate(args) -> int:
     from .config import load_config
     from .design import design_surface
-    from .sim._options import check_memory
+    from .sim import check_memory
 
     cfg = load_config(args.config)
     loaded = _load_design(args.design, cfg) if args.design else None
@@ -501,9 +501,9 @@ def _cmd_simulate(args) -> int:
           *_ALLOW)
 def _cmd_compare(args) -> int:
     """``compare``: exit 0 when the comparison ran (a diverged controller is a result)."""
-    from .analysis._compare import run_comparison
+    from .analysis import run_comparison
     from .config import load_config
-    from .sim._options import check_memory
+    from .sim import check_memory
 
     cfg = load_config(args.config)
     if cfg.simulation.x0 is None:
@@ -537,7 +537,7 @@ def _cmd_compare(args) -> int:
           _arg("--json", action="store_true", help="print the summary as JSON"),
           *_ALLOW, interrupted="--resume continues it")
 def _cmd_campaign(args) -> int:
-    from .campaign._runner import run_campaign
+    from .campaign import run_campaign
     from .config import load_config
 
     cfg = load_config(args.config)
@@ -845,9 +845,9 @@ _REPORT_ARGS = (
           *_REPORT_ARGS, default_config=None)
 def _cmd_report(args) -> int:
     """``report`` / ``reproduce``: load, check completeness and the output folder, run."""
-    from .analysis._report import run_report
+    from .analysis import run_report
     from .config import load_config
-    from .sim._options import check_memory
+    from .sim import check_memory
 
     config = args.config_opt or args.config or args.default_config
     if config is None:

@@ -27,10 +27,9 @@ import numpy as np
 
 from .._io import write_json_atomic, write_text_atomic
 from .._options import check_fields, documented, option
-from ..design import Verdict, design_corrected, require_certified
-from ..design._baselines import design_pdc, identical_b_model, lqr_gain
+from ..design import Verdict, design_corrected, design_pdc, identical_b_model, lqr_gain, require_certified
 from ..errors import DesignError, InputError
-from ..modeling._linearize import linearize
+from ..modeling import linearize
 from ..sim import feedback_controller, simulate, smc_controller
 from . import _plots as plots
 from ._document import Document

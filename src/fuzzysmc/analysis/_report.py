@@ -29,7 +29,7 @@ from .._io import write_json_atomic, write_text_atomic
 from .._options import check_fields, documented, option
 from ..design import design_corrected, design_paper
 from ..errors import FuzzySMCError
-from ..fuzzy._membership import Complement, PSigmoid
+from ..fuzzy import Complement, PSigmoid
 from ..sim import PRESETS, preset_disturbance, simulate, smc_controller
 from . import _plots as plots
 from ._claims import evaluate_claims

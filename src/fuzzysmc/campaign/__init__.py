@@ -11,11 +11,32 @@ from ._basin import (
 )
 from ._lmi_sweep import SWEEP_FILES, SWEEP_KEYS, SWEEP_TARGETS, SweepSpec, run_sweep, sweep_points
 from ._runner import CampaignProgress, build_plan, run_campaign
-from ._spec import CampaignSpec, Distribution, sample_run
+from ._spec import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS, CampaignSpec, Distribution, sample_run
 from ._store import CAMPAIGN_FILES, CampaignStore
 
-__all__ = ["run_campaign", "build_plan", "CampaignProgress", "CampaignSpec", "Distribution",
-           "sample_run", "CampaignStore",
-           "SweepSpec", "run_sweep", "sweep_points", "SWEEP_TARGETS", "SWEEP_KEYS", "CAMPAIGN_FILES",
-           "SWEEP_FILES", "BASIN_FILES", "OUTCOMES", "basin_map", "run_basin", "slice_ellipse",
-           "write_basin", "report_basin"]
+__all__ = [
+    "run_campaign",
+    "build_plan",
+    "CampaignProgress",
+    "CampaignSpec",
+    "Distribution",
+    "sample_run",
+    "CampaignStore",
+    "SweepSpec",
+    "run_sweep",
+    "sweep_points",
+    "SWEEP_TARGETS",
+    "SWEEP_KEYS",
+    "CAMPAIGN_FILES",
+    "SWEEP_FILES",
+    "BASIN_FILES",
+    "OUTCOMES",
+    "basin_map",
+    "run_basin",
+    "slice_ellipse",
+    "write_basin",
+    "report_basin",
+    "CAMPAIGN_KEYS",
+    "DISTRIBUTION_KEYS",
+    "X0_KEYS",
+]

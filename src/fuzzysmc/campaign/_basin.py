@@ -288,7 +288,7 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
-    from ..analysis._plots import PLOT_STYLE
+    from ..analysis import PLOT_STYLE
 
     names = list(summary["controllers"])
     xs, ys = (np.array(v) for v in summary["axes"])

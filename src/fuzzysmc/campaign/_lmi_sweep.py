@@ -296,7 +296,7 @@ def _figure(root, spec: SweepSpec, summary: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..analysis._plots import PLOT_STYLE
+    from ..analysis import PLOT_STYLE
 
     names = [p["name"] for p in summary["parameters"]]
     pts = summary["points"]

@@ -27,8 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._io import OutputFolder
-from ..design import require_certified
-from ..design._result import DesignResult
+from ..design import DesignResult, require_certified
 from ..errors import InputError
 from ._spec import CampaignSpec, spec_digest
 from ._store import CAMPAIGN_FILES, CampaignStore
@@ -56,7 +55,7 @@ def build_plan(cfg, spec: CampaignSpec, *, log=None,
     InputError
         When no fixed gain exists below ``compare.gain_max``.
     """
-    from ..analysis._compare import CONTROLLER_LABELS, build_controllers
+    from ..analysis import CONTROLLER_LABELS, build_controllers
 
     if cfg.simulation.x0 is None and spec.x0_mode == "fixed":
         raise InputError("a campaign needs [simulation] x0 or a [campaign.x0] set",

@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._io import write_json_atomic, write_text_atomic
-from ..analysis import _plots as plots
-from ..analysis._document import Document
-from ..analysis._document import format_number as _fmt
+from ..analysis import Document, plots
+from ..analysis import format_number as _fmt
 from ..design import Verdict
 from ._spec import CampaignSpec
 from ._store import CampaignStore

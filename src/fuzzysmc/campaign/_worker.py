@@ -15,11 +15,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..control._options import ControllerOptions
+from ..control import ControllerOptions
 from ..design import Verdict
-from ..sim._engine import ControllerSpec, prepare, run
-from ..sim._metrics import METRIC_KEYS
-from ..sim._options import SimulationOptions
+from ..sim import METRIC_KEYS, ControllerSpec, SimulationOptions, prepare, run
 from ._spec import CampaignSpec, sample_run
 
 __all__ = ["ControllerDef", "CampaignPlan", "run_chunk", "warm_up", "prepared"]
@@ -135,7 +133,7 @@ def warm_up(plan: CampaignPlan) -> int:
 
 
 def _prepare(plan: CampaignPlan) -> _Prepared:
-    from ..design._baselines import identical_b_model
+    from ..design import identical_b_model
 
     cfg = plan.rebuild(plan.config_raw, path=plan.config_path)
     spec = cfg.campaign
@@ -166,7 +164,7 @@ def run_chunk(plan: CampaignPlan, k: int) -> dict:
         ``{"chunk": k, "columns": {name: array}, "steps": int, "seconds": float}``; rows
         ordered by run index, then controller (the plan's order).
     """
-    from ..analysis._compare import run_outcome
+    from ..analysis import run_outcome
 
     prep = prepared(plan)
     spec = prep.spec

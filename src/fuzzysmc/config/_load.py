@@ -32,23 +32,16 @@ from .._expr import excerpt
 from .._json import read_bounded
 from .._options import REQUIRED, Key, key_names, keys_of
 from .._validate import as_matrix, as_vector
-from ..analysis import CONTROLLERS, ReportOptions
-from ..analysis._claims import Claim
-from ..analysis._compare import CompareOptions
-from ..analysis._report import PaperSpec
-from ..campaign import SweepSpec
-from ..campaign._spec import CampaignSpec
-from ..control._options import ControllerOptions
-from ..design._result import DesignOptions
+from ..analysis import CONTROLLERS, Claim, CompareOptions, PaperSpec, ReportOptions
+from ..campaign import CampaignSpec, SweepSpec
+from ..control import ControllerOptions
+from ..design import DesignOptions
 from ..errors import ConfigError, DimensionError, InputError, ModelError
-from ..fuzzy._membership import MEMBERSHIP_KINDS, Complement, MembershipFunction, make_membership
-from ..fuzzy._model import MAX_RULES, TSModel
+from ..fuzzy import MAX_RULES, MEMBERSHIP_KINDS, Complement, MembershipFunction, TSModel, make_membership
 from ..guarantee import GuaranteeOptions
-from ..modeling._linearize import JACOBIAN_METHODS, linearize, sdc_model
-from ..modeling._sector import EXACT_MERGE_TOL, SectorModel, sector_model
+from ..modeling import EXACT_MERGE_TOL, JACOBIAN_METHODS, SectorModel, linearize, sdc_model, sector_model
 from ..plants import Plant
-from ..sim import Disturbance
-from ..sim._options import SimulationOptions
+from ..sim import Disturbance, SimulationOptions
 from ._disturbance import disturbance_from_config
 from ._parse import check_keys, config_error, convert, lifted, read_table
 from ._plant import plant_from_table

@@ -10,20 +10,14 @@ themselves. ``fuzzysmc config-reference`` prints it; a test checks the file is c
 from __future__ import annotations
 
 from .._options import Key, keys_of
-from ..analysis import ReportOptions
-from ..analysis._claims import CLAIM_METRICS, Claim
-from ..analysis._compare import CONTROLLERS, CompareOptions
-from ..analysis._report import PaperSpec
-from ..campaign import SWEEP_KEYS
-from ..campaign._spec import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS
-from ..control._options import ControllerOptions
-from ..control._switching import SWITCHING
-from ..design._relaxations import RELAXATIONS
-from ..design._result import DesignOptions
-from ..fuzzy._membership import MEMBERSHIP_KINDS
+from ..analysis import CLAIM_METRICS, CONTROLLERS, Claim, CompareOptions, PaperSpec, ReportOptions
+from ..campaign import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, SWEEP_KEYS, X0_KEYS
+from ..control import SWITCHING, ControllerOptions
+from ..design import RELAXATIONS, DesignOptions
+from ..fuzzy import MEMBERSHIP_KINDS
 from ..guarantee import GuaranteeOptions
 from ..plants import EQUATION_KEYS, REGISTRY
-from ..sim._options import SimulationOptions
+from ..sim import SimulationOptions
 from ._disturbance import DISTURBANCE_KEYS, NOISE_KEYS, SINUSOID_KEYS, STEP_KEYS
 from ._load import MEMBERSHIP_KEYS, MODEL_KEYS, REFERENCE_KEYS, RULE_KEYS, SECTOR_KEYS
 from ._plant import PLANT_KEYS

@@ -11,10 +11,8 @@ import numpy as np
 
 from .._options import keys_of
 from .._validate import as_vector, eval_number
-from ..analysis._claims import Claim
-from ..analysis._compare import CONTROLLERS, CompareOptions
-from ..analysis._report import PaperSpec
-from ..campaign._spec import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS, CampaignSpec, Distribution
+from ..analysis import CONTROLLERS, Claim, CompareOptions, PaperSpec
+from ..campaign import CAMPAIGN_KEYS, DISTRIBUTION_KEYS, X0_KEYS, CampaignSpec, Distribution
 from ..errors import ConfigError
 from ._parse import check_keys, convert, read_table
 

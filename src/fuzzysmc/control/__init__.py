@@ -1,8 +1,9 @@
 """Control layer: the adaptive fuzzy SMC (20)-(22) and its options."""
 
-from ._options import ControllerOptions
-from ._smc import AdaptiveSMCLaw, spectral_norm, switching_function
-from ._surface import premise_rate_matrix
+from ._options import CDOT_MODES, ControllerOptions
+from ._smc import AdaptiveSMCLaw, LawOutput, spectral_norm, switching_function
+from ._surface import premise_rate_matrix, require_premise_rates
+from ._switching import SWITCHING, get_switching
 
 __all__ = [
     "ControllerOptions",
@@ -10,4 +11,9 @@ __all__ = [
     "switching_function",
     "spectral_norm",
     "premise_rate_matrix",
+    "SWITCHING",
+    "CDOT_MODES",
+    "get_switching",
+    "require_premise_rates",
+    "LawOutput",
 ]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fuzzy._model import TSModel
+from ..fuzzy import TSModel
 from ._options import ControllerOptions
 from ._switching import get_switching
 

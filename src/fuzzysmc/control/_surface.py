@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..fuzzy._model import TSModel
+from ..fuzzy import TSModel
 
 __all__ = ["premise_rate_matrix", "require_premise_rates"]
 

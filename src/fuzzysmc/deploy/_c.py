@@ -21,9 +21,17 @@ import numpy as np
 from .._ccode import CField, CStruct, CType, fixed_c, real_literal
 from ..design import Verdict
 from ..errors import InputError
-from ..sim._cgen import FZ_IN, LAW_FIELDS, law_unit, sizes_c
-from ..sim._engine import ControllerSpec, law_data, loop_spec
-from ..sim._status import Status, status_defines
+from ..sim import (
+    FZ_IN,
+    LAW_FIELDS,
+    ControllerSpec,
+    Status,
+    law_data,
+    law_unit,
+    loop_spec,
+    sizes_c,
+    status_defines,
+)
 
 __all__ = ["ControllerC", "controller_c", "check_identifier", "load_controller", "cdef",
            "PRECISIONS", "TUNABLE", "public_structs"]
@@ -262,11 +270,11 @@ def cdef(c: ControllerC) -> str:
 def load_controller(c: ControllerC):
     """(ffi, lib) of the exported controller compiled by the system compiler with the
     engine's flags (for verification)."""
-    from ..sim._cbuild import ffi, load_library
+    from ..sim import cffi_for, load_library
 
     unit = c.header + c.source.replace(f'#include "{c.prefix}.h"\n', "")
     decl = cdef(c)
-    return ffi(decl), load_library(unit, what="exported controller", cdef=decl)
+    return cffi_for(decl), load_library(unit, what="exported controller", cdef=decl)
 
 
 def _header(P, n, m, r, period, precision, opt, provenance, verdict) -> str:

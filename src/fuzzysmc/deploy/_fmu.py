@@ -28,7 +28,7 @@ from .._ccode import fixed_c
 from ..design import Verdict
 from ..errors import InputError, SimulationError
 from ..plants import Plant
-from ..sim._cbuild import FLAGS, NoCompilerError, find_compiler
+from ..sim import COMPILER_FLAGS, NoCompilerError, find_compiler
 from ._c import ControllerC, check_identifier
 
 __all__ = ["controller_fmu", "plant_fmu", "FmuVariable", "fmi_headers"]
@@ -155,7 +155,7 @@ def _build(model_id: str, description_xml: str, c_source: str,
             shutil.copy(headers / h, tmp / "sources" / h)
         binary = tmp / "binaries" / PLATFORM / f"{model_id}.so"
         binary.parent.mkdir(parents=True)
-        proc = subprocess.run([comp[0], *FLAGS, "-I", str(tmp / "sources"), "-o", str(binary),
+        proc = subprocess.run([comp[0], *COMPILER_FLAGS, "-I", str(tmp / "sources"), "-o", str(binary),
                                str(tmp / "sources" / wrapper), "-lm"],
                               capture_output=True, text=True, timeout=600)
         if proc.returncode != 0:

@@ -16,12 +16,17 @@ import numpy as np
 
 from ..errors import InputError
 from ..plants import Plant
-from ..sim import Disturbance
-from ..sim._cbuild import load_library
-from ..sim._cgen import STEPPER_CDEF, STEPPER_IN, LoopSpec, stepper_source
-from ..sim._disturbance import DisturbanceData
-from ..sim._integrators import get_integrator
-from ..sim._options import steps_per_period
+from ..sim import (
+    STEPPER_CDEF,
+    STEPPER_IN,
+    Disturbance,
+    DisturbanceData,
+    LoopSpec,
+    get_integrator,
+    load_library,
+    stepper_source,
+    steps_per_period,
+)
 
 __all__ = ["PlantStepper", "fmu_closed_loop", "disturbance_at"]
 
@@ -51,9 +56,9 @@ class PlantStepper:
                         switching="sign", grades="", plant=plant.c_source(),
                         integrator=integrator)
         self.lib = load_library(stepper_source(spec), what="plant stepper", cdef=STEPPER_CDEF)
-        from ..sim._cbuild import ffi
+        from ..sim import cffi_for
 
-        self.ffi = ffi(STEPPER_CDEF)
+        self.ffi = cffi_for(STEPPER_CDEF)
         self.n, self.m = plant.n, plant.m
         self._D = STEPPER_IN.fill(self.ffi, DisturbanceData.of(dist, 0.0).fields())
         self.D = self._D.cdata

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import DesignError, InputError
-from ..fuzzy._model import TSModel
+from ..fuzzy import TSModel
 from ._lmi import design_corrected
 from ._result import DesignOptions, DesignResult
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..fuzzy._model import TSModel
+from ..fuzzy import TSModel
 from ._affine import Aff, Variables, bmat
 from ._certificate import certify_corrected, certify_paper
 from ._rank import RankProof, prove_full_rank

@@ -1,6 +1,7 @@
 """Fuzzy layer: membership functions, rules and blending (paper eqs. (1)-(4))."""
 
 from ._bounds import grade_bounds, grade_rate_bounds
+from ._cgrades import grades_c, premise_sources
 from ._membership import (
     MEMBERSHIP_KINDS,
     Complement,
@@ -15,8 +16,9 @@ from ._membership import (
     Trapezoidal,
     Triangular,
     make_membership,
+    sigmoid_c,
 )
-from ._model import PremiseMap, TSModel
+from ._model import MAX_RULES, PremiseMap, TSModel
 
 __all__ = [
     "MembershipFunction",
@@ -36,4 +38,8 @@ __all__ = [
     "PremiseMap",
     "grade_bounds",
     "grade_rate_bounds",
+    "MAX_RULES",
+    "grades_c",
+    "premise_sources",
+    "sigmoid_c",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..plants._base import Plant
+from ..plants import Plant
 
 __all__ = ["linearize", "numeric_jacobian", "sdc_model", "JACOBIAN_METHODS"]
 

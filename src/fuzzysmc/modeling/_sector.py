@@ -25,9 +25,8 @@ from functools import partial
 import numpy as np
 
 from ..errors import ModelError
-from ..fuzzy._membership import Complement, Linear
-from ..fuzzy._model import PremiseMap, TSModel
-from ..plants._base import Plant
+from ..fuzzy import Complement, Linear, PremiseMap, TSModel
+from ..plants import Plant
 
 __all__ = ["SectorPremise", "SectorCheck", "SectorModel", "sector_model", "check_sector_model"]
 

@@ -8,5 +8,13 @@ from ._ts_plant import TSPlant
 #: Built-in plants by ``[plant] type``.
 REGISTRY: dict[str, type[Plant]] = {CartPendulum.name: CartPendulum}
 
-__all__ = ["Plant", "CartPendulum", "CartPendulumParams", "EquationPlant", "TSPlant", "REGISTRY",
-           "EQUATION_KEYS", "EQUATION_FUNCTIONS"]
+__all__ = [
+    "Plant",
+    "CartPendulum",
+    "CartPendulumParams",
+    "EquationPlant",
+    "TSPlant",
+    "REGISTRY",
+    "EQUATION_KEYS",
+    "EQUATION_FUNCTIONS",
+]

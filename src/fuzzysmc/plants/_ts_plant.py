@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ModelError
-from ..fuzzy._cgrades import grades_c, premise_sources
-from ..fuzzy._model import TSModel
+from ..fuzzy import TSModel, grades_c, premise_sources
 from ._base import Plant
 
 __all__ = ["TSPlant"]

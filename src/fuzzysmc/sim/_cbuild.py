@@ -33,7 +33,7 @@ from pathlib import Path
 from .._io import cache_dir
 from ..errors import MachineError, SimulationError
 
-__all__ = ["FLAGS", "find_compiler", "require_compiler", "load_library", "ffi",
+__all__ = ["COMPILER_FLAGS", "find_compiler", "require_compiler", "load_library", "cffi_for",
            "NoCompilerError"]
 
 log = logging.getLogger(__name__)
@@ -42,13 +42,13 @@ class NoCompilerError(SimulationError):
     """No C compiler on this machine (``simulate`` then falls back to the NumPy reference)."""
 
 
-FLAGS = ("-O3", "-fno-tree-vectorize", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off",
+COMPILER_FLAGS = ("-O3", "-fno-tree-vectorize", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off",
          "-fno-math-errno")
 _LOADED: dict[str, object] = {}
 _LOCK = threading.Lock()
 
 
-def ffi(cdef: str | None = None):
+def cffi_for(cdef: str | None = None):
     """The cffi FFI of ``cdef`` (default: the engine's, :data:`fuzzysmc.sim._cgen.CDEF`)."""
     from ._cgen import CDEF
 
@@ -105,7 +105,7 @@ def _run_compiler(compiler: str, source: str, folder: Path, what: str, name: str
         src, lib = work / f"{name}.c", work / f"{name}.so"
         src.write_text(source)
         try:
-            proc = subprocess.run([compiler, *FLAGS, "-o", str(lib), str(src), "-lm"],
+            proc = subprocess.run([compiler, *COMPILER_FLAGS, "-o", str(lib), str(src), "-lm"],
                                   capture_output=True, text=True, timeout=600, cwd=work)
         except (OSError, subprocess.SubprocessError) as exc:
             raise MachineError(f"the C compiler {compiler} could not be run ({exc}); set CC "
@@ -209,7 +209,7 @@ def _private_copy(target: Path, data: bytes) -> Path:
 def _dlopen(cdef, copy: Path):
     """dlopen the private copy, then remove it (the mapping stays)."""
     try:
-        return ffi(cdef).dlopen(str(copy))
+        return cffi_for(cdef).dlopen(str(copy))
     finally:
         shutil.rmtree(copy.parent, ignore_errors=True)
 
@@ -225,7 +225,7 @@ def load_library(source: str, *, what: str = "closed loop", cdef: str | None = N
         When no C compiler is found (set ``CC`` or install gcc/clang).
     """
     path, identity = require_compiler()
-    key = hashlib.sha256("\0".join([source, identity, " ".join(FLAGS), cdef or ""]).encode()
+    key = hashlib.sha256("\0".join([source, identity, " ".join(COMPILER_FLAGS), cdef or ""]).encode()
                          ).hexdigest()[:24]
     with _LOCK:
         lib = _LOADED.get(key)

@@ -23,9 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._ccode import CField, CStruct, CType, fixed_c
-from ..control._options import CDOT_MODES
-from ..control._switching import get_switching
-from ..fuzzy._membership import sigmoid_c
+from ..control import CDOT_MODES, get_switching
+from ..fuzzy import sigmoid_c
 from ._integrators import get_integrator, tableau_c
 from ._status import status_defines
 from ._unrolled_law import can_unroll, unrolled_law_c

@@ -14,19 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control._options import ControllerOptions
-from ..control._surface import require_premise_rates
-from ..design import Verdict, model_mismatch, require_certified
-from ..design._relaxations import get_relaxation
-from ..design._result import DesignResult
-from ..design._shape import shape_constraints
+from ..control import ControllerOptions, require_premise_rates
+from ..design import (
+    DesignResult,
+    Verdict,
+    get_relaxation,
+    model_mismatch,
+    require_certified,
+    shape_constraints,
+)
 from ..errors import DimensionError, InputError
-from ..fuzzy._cgrades import grades_c, premise_sources
-from ..fuzzy._model import TSModel
-from ..plants._base import Plant
-from ..plants._ts_plant import TSPlant
-from ._cbuild import NoCompilerError, load_library
-from ._cbuild import ffi as cffi_ffi
+from ..fuzzy import TSModel, grades_c, premise_sources
+from ..plants import Plant, TSPlant
+from ._cbuild import NoCompilerError, cffi_for, load_library
 from ._cgen import CDEF, FZ_IN, FZ_OUT, LAW_FIELDS, LoopSpec, render
 from ._disturbance import Disturbance, DisturbanceData
 from ._metrics import metrics_from_kernel, region_metrics
@@ -287,7 +287,7 @@ def run(loop: Loop, *, plant_p: np.ndarray | None = None, x0: np.ndarray | None 
     A replacement ``dist`` is :attr:`Loop.dist` with other values (any sinusoids, steps and
     noise: the compiled code reads them as data).
     """
-    ffi = cffi_ffi(CDEF)
+    ffi = cffi_for(CDEF)
     x0v = loop.x0 if x0 is None else np.ascontiguousarray(x0, dtype=float)
     dist = loop.dist if dist is None else dist
     n_rec = loop.n_steps // loop.record_every + 1

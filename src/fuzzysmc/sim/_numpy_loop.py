@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control._smc import AdaptiveSMCLaw, LawOutput
-from ..control._surface import require_premise_rates
-from ..plants._base import Plant
-from ..plants._ts_plant import TSPlant
+from ..control import AdaptiveSMCLaw, LawOutput, require_premise_rates
+from ..plants import Plant, TSPlant
 from ._disturbance import Disturbance
 from ._engine import ControllerSpec
 from ._integrators import get_integrator
