@@ -11,12 +11,19 @@ that the kernel cache is warm:
 * ``fuzzysmc model examples/paper.toml``
 * ``fuzzysmc design examples/paper.toml``
 * ``fuzzysmc simulate examples/paper.toml --out TMP --force``
+* ``fuzzysmc reproduce examples/paper.toml --out TMP --force --quiet`` (the paper's example end
+  to end: design, simulations, figures, report)
+
+Warm means the kernel cache and the cache of the symbolic model (``FUZZYSMC_CACHE``) hold what
+these commands need; ``--cold`` points ``FUZZYSMC_CACHE`` at a fresh folder for every run
+instead (what a first run on a new machine pays, compiler included).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -37,25 +44,45 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "design paper.toml": [exe, "design", str(PAPER)],
         "simulate paper.toml": [exe, "simulate", str(PAPER), "--out", str(tmp / "sim"),
                                 "--force"],
+        "reproduce paper.toml": [exe, "reproduce", str(PAPER), "--out", str(tmp / "rep"),
+                                 "--force", "--quiet"],
     }
 
 
-def _time(argv: list[str]) -> float:
+def _time(argv: list[str], env: dict | None = None) -> float:
     t0 = time.perf_counter()
-    subprocess.run(argv, capture_output=True, check=False)
-    return time.perf_counter() - t0
+    proc = subprocess.run(argv, capture_output=True, check=False, env=env)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed (exit {proc.returncode}):\n"
+                         f"{proc.stderr.decode(errors='replace')[-2000:]}")
+    return elapsed
+
+
+def _cold_env(tmp: Path, k: int) -> dict:
+    env = dict(os.environ)
+    env["FUZZYSMC_CACHE"] = str(tmp / f"cache-{k}")
+    return env
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cold", action="store_true", help="an empty FUZZYSMC_CACHE every run")
+    ap.add_argument("--only", nargs="*", default=None, help="run only these commands (names "
+                    "as printed, e.g. 'model paper.toml')")
     args = ap.parse_args()
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, argv in _commands(Path(tmp)).items():
-            _time(argv)  # warm: the kernel cache and the OS file cache
-            runs = [_time(argv) for _ in range(args.repeats)]
+            if args.only is not None and name not in args.only:
+                continue
+            if args.cold:
+                runs = [_time(argv, _cold_env(Path(tmp), k)) for k in range(args.repeats)]
+            else:
+                _time(argv)  # warm: the caches and the OS file cache
+                runs = [_time(argv) for _ in range(args.repeats)]
             out[name] = {"median_s": statistics.median(runs), "min_s": min(runs),
                          "max_s": max(runs)}
     if args.json:
@@ -63,7 +90,8 @@ def main() -> None:
         return
     for name, r in out.items():
         print(f"{name:<22} median {r['median_s']:.3f} s (min {r['min_s']:.3f}, max "
-              f"{r['max_s']:.3f}), {args.repeats} fresh processes")
+              f"{r['max_s']:.3f}), {args.repeats} fresh processes"
+              + (", cold caches" if args.cold else ""))
 
 
 if __name__ == "__main__":
