@@ -13,6 +13,12 @@ SDC form (f(x, u) = A(x) x + B(x) u): B = df/du (the equations must be affine in
 additive term of the numerator of f(x, 0) is assigned to a state: a polynomial factor x_j
 first, else a factor sin(x_j) written x_j sinc(x_j). For the cart-pendulum this is the split
 of the built-in plant, so both give the same operating-point models.
+
+The derived products (the NumPy right-hand side, the Jacobian, the SDC form, the C) do not
+depend on the parameter values: they are built once per set of equations and process, each on
+first use, and stored in the symbolic cache (:mod:`fuzzysmc.plants._cache`), so a warm load
+neither imports sympy nor parses the equations again (they were checked when the entry was
+derived: the key covers their text).
 """
 
 from __future__ import annotations
@@ -20,9 +26,13 @@ from __future__ import annotations
 import ast
 import copy
 import dataclasses
+import json
 import keyword
 import math
 import unicodedata
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -30,21 +40,35 @@ from .._ccode import c_lines
 from .._expr import MAX_POWER, convert, excerpt, parse, safe_power
 from .._options import REQUIRED, Key
 from ..errors import InputError
+from . import _cache
 from ._base import Plant
 
 __all__ = ["EquationPlant", "EQUATION_KEYS", "EQUATION_FUNCTIONS"]
 
-#: symbolic products per set of equations (parameter values are arguments, not constants)
+#: products per set of equations (parameter values are arguments, not constants), shared by
+#: every plant of these equations in this process: "sym" (the parsed sympy form), "f",
+#: "jacobian", "sdc", "c" (see :meth:`EquationPlant._product`), "sym:sdc"
 _SYMBOLIC: dict[str, dict] = {}
-_SYMBOLIC_ATTRS = ("_x", "_u", "_d", "_p", "_t", "_f", "_f_num")
 
 
 def _symbolic_key(spec: dict) -> str:
-    import json
-
+    """What the products depend on: the names in order, the definitions and the equations
+    (not the parameter values, nor the units)."""
     return json.dumps([spec["states"], spec["inputs"], list(spec["params"]),
                        list(spec.get("define", {}).items()),
                        sorted(spec["equations"].items())])
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The parsed equations: sympy symbols and right-hand sides (d in place of u + d)."""
+
+    x: tuple
+    u: tuple
+    d: tuple
+    p: tuple
+    t: Any
+    f: list
 
 _FUNCS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "asin", "acos",
           "atan", "abs")
@@ -142,25 +166,93 @@ class EquationPlant(Plant):
                                for k, v in spec["params"].items()], frozen=True)
         self.params = params if params is not None else self.Params()
         key = _symbolic_key(spec)
-        if key not in _SYMBOLIC:  # the symbolic work depends on the equations, not the values
-            self._build_symbolic(spec)
-            _SYMBOLIC[key] = {k: getattr(self, k) for k in _SYMBOLIC_ATTRS}
-        self.__dict__.update({k: _SYMBOLIC[key][k] for k in _SYMBOLIC_ATTRS})
-        self._cache = _SYMBOLIC[key]  # products built later (Jacobian, SDC) are shared too
+        shared = _SYMBOLIC.get(key)
+        if shared is None:  # the symbolic work depends on the equations, not the values
+            shared = {}
+            self._shared = shared
+            self._product("f")  # parses and checks the equations unless cached
+            shared = _SYMBOLIC.setdefault(key, shared)
+        self._shared = shared  # every product (f, Jacobian, SDC, C) is shared
+        self._f_num = self._product("f")
 
-    def _build_symbolic(self, spec: dict) -> None:
+    # -- products: in memory, else in the symbolic cache, else derived with sympy ------------
+    def _product(self, name: str):
+        """Product ``name`` of these equations: "f" (the NumPy right-hand side), "jacobian"
+        (df/dx, df/du functions), "sdc" ((A(x), B(x) functions) or an error text) or "c"
+        (the C of :meth:`c_source`)."""
+        if name in self._shared:
+            return self._shared[name]
+        nx, nu, npar = self.n, self.m, len(self.spec["params"])
+        nargs = {"f": (1 + nx + 2 * nu + npar,), "jacobian": (nx + nu + npar,) * 2,
+                 "sdc": (nx + npar, nx + nu + npar), "c": ()}[name]
+        key = _cache.entry_key(f"plant-{name}", _symbolic_key(self.spec))
+        value = None
+        data = _cache.load(f"plant-{name}", key)
+        if data is not None:
+            try:
+                value = _restore(name, data, nargs, self.n)
+            except (_cache.EntryError, KeyError, TypeError, ValueError) as exc:
+                _cache.log.info("the cached plant-%s entry is not usable (%s): deriving it "
+                                "again", name, exc)
+        if value is None:
+            value, data = self._derive(name, nargs)
+            if data is not None:
+                _cache.store(f"plant-{name}", key, data)
+        return self._shared.setdefault(name, value)
+
+    def _derive(self, name: str, nargs: tuple) -> tuple[Any, dict | None]:
+        """(product, its cache entry or None when it is not cacheable), derived with sympy."""
+        if name == "c":
+            lines = self._make_c_lines()
+            try:
+                _cache.check_c_statements(lines, _C_ARRAYS, _C_NAMES, self.n)
+            except _cache.EntryError as exc:  # the check is the loader's: store what it loads
+                _cache.log.debug("not caching the plant's C: %s", exc)
+                return _c_source(lines), None
+            return _c_source(lines), {"lines": lines}
+        if name == "sdc":
+            made = self._make_sdc()
+            if made[0] is None:
+                return made, {"error": made[1]}
+            fns = made[0]
+        else:
+            fns = (self._make_f(),) if name == "f" else self._make_jacobian()
+        pairs = [_cache.portable(fn, k) if _cache.enabled() else (fn, None)
+                 for fn, k in zip(fns, nargs, strict=True)]
+        value = tuple(fn for fn, _ in pairs)
+        sources = [src for _, src in pairs]
+        data = None if None in sources else {"sources": sources}
+        if name == "f":
+            return value[0], data
+        return (value, "") if name == "sdc" else value, data
+
+    def _symbols(self) -> _Symbols:
+        """The parsed equations (parsed once per process, on first need)."""
+        sym = self._shared.get("sym")
+        if sym is None:
+            sym = self._shared.setdefault("sym", self._parse(self.spec))
+        return sym
+
+    _x = property(lambda self: self._symbols().x)
+    _u = property(lambda self: self._symbols().u)
+    _d = property(lambda self: self._symbols().d)
+    _p = property(lambda self: self._symbols().p)
+    _t = property(lambda self: self._symbols().t)
+    _f = property(lambda self: self._symbols().f)
+
+    def _parse(self, spec: dict) -> _Symbols:
         import sympy as sp
 
         states, inputs = spec["states"], spec["inputs"]
         pnames = tuple(spec["params"])
-        self._x = sp.symbols(list(states), real=True)
-        self._u = sp.symbols(list(inputs), real=True)
+        x = tuple(sp.symbols(list(states), real=True))
+        u = tuple(sp.symbols(list(inputs), real=True))
         # internal symbols are Dummies: a state named d__0 or t cannot collide with them
-        self._d = tuple(sp.Dummy(f"d{k}", real=True) for k in range(self.m))
-        self._p = sp.symbols(list(pnames), real=True)
-        self._t = sp.Dummy("t", real=True)  # time; a state or parameter named t shadows it
-        names = {s.name: s for s in (*self._x, *self._u, *self._p)}
-        names.setdefault("t", self._t)
+        d = tuple(sp.Dummy(f"d{k}", real=True) for k in range(self.m))
+        p = tuple(sp.symbols(list(pnames), real=True))
+        t = sp.Dummy("t", real=True)  # time; a state or parameter named t shadows it
+        names = {s.name: s for s in (*x, *u, *p)}
+        names.setdefault("t", t)
         for k, text in spec.get("define", {}).items():
             key = f"define.{k}"
             if k in names:
@@ -173,26 +265,21 @@ class EquationPlant(Plant):
             raise InputError(
                 f"expected exactly one equation per state: {', '.join(expected)}; got "
                 f"{', '.join(eqs) or 'none'}", name="equations", owner="EquationPlant")
-        sub = {u: u + d for u, d in zip(self._u, self._d, strict=True)}
-        self._f = []
+        sub = {ui: ui + di for ui, di in zip(u, d, strict=True)}
+        f = []
         for s in states:
             key = f"equations.d{s}"
             expr = _to_sympy(eqs[f"d{s}"], names, key)
             _check_division(expr, key)
-            self._f.append(expr.xreplace(sub))
-        self._build_numeric()
+            f.append(expr.xreplace(sub))
+        return _Symbols(x=x, u=u, d=d, p=p, t=t, f=f)
 
     # -- symbolic products (built on first use, shared by every plant of these equations) ------
-    def _build_numeric(self) -> None:
+    def _make_f(self):
         import sympy as sp
 
         args = (self._t, *self._x, *self._u, *self._d, *self._p)
-        self._f_num = sp.lambdify(args, list(self._f), "numpy", dummify=True)
-
-    def _lazy(self, name: str, build):
-        if name not in self._cache:
-            self._cache[name] = build()
-        return self._cache[name]
+        return sp.lambdify(args, list(self._f), "numpy", dummify=True)
 
     def _f_at_d0(self):
         import sympy as sp
@@ -208,10 +295,27 @@ class EquationPlant(Plant):
                 sp.lambdify((*X, *U, *P), Fd0.jacobian(sp.Matrix(U)), "numpy", dummify=True))
 
     def _make_sdc(self):
-        """(numeric A(x), B(x) functions, symbolic (A, B)) or (None, reason)."""
+        """((numeric A(x), B(x) functions), "") or (None, reason)."""
         import sympy as sp
 
+        sym, error = self._sdc_sym()
+        if sym is None:
+            return None, error
         X, U, P = self._x, self._u, self._p
+        A, Bx = sym
+        return (sp.lambdify((*X, *P), A, "numpy", dummify=True),
+                sp.lambdify((*X, *U, *P), Bx, "numpy", dummify=True)), ""
+
+    def _sdc_sym(self):
+        """(symbolic (A(x), B(x)), "") or (None, reason) (once per process)."""
+        if "sym:sdc" not in self._shared:
+            self._shared.setdefault("sym:sdc", self._make_sdc_sym())
+        return self._shared["sym:sdc"]
+
+    def _make_sdc_sym(self):
+        import sympy as sp
+
+        U = self._u
         Fd0 = self._f_at_d0()
         Bx = Fd0.jacobian(sp.Matrix(U))
         for i in range(self.n):
@@ -230,15 +334,13 @@ class EquationPlant(Plant):
                               "at x = 0 or cannot be split into A(x) x")
             for j, coeff in enumerate(row):
                 A[i, j] = coeff
-        fns = (sp.lambdify((*X, *P), A, "numpy", dummify=True),
-               sp.lambdify((*X, *U, *P), Bx, "numpy", dummify=True))
-        return (fns, (A, Bx)), ""
+        return (A, Bx), ""
 
-    def _sdc_parts(self):
-        parts, error = self._lazy("lazy:sdc", self._make_sdc)
-        if parts is None:
+    def _sdc_functions(self):
+        fns, error = self._product("sdc")
+        if fns is None:
             raise InputError(error)  # the config layer names model.source
-        return parts
+        return fns
 
     def _split_terms(self, expr):
         """Row i of A(x): the additive terms of f_i(x, 0) as written, each assigned to a state
@@ -312,7 +414,7 @@ class EquationPlant(Plant):
     def jacobian(self, x, u, params=None):
         p = self.param_vector(params)
         args = (*np.asarray(x, float), *np.atleast_1d(np.asarray(u, float)), *p)
-        jx, ju = self._lazy("lazy:jacobian", self._make_jacobian)
+        jx, ju = self._product("jacobian")
         return (np.array(jx(*args), dtype=float).reshape(self.n, self.n),
                 np.array(ju(*args), dtype=float).reshape(self.n, self.m))
 
@@ -325,13 +427,15 @@ class EquationPlant(Plant):
         B : sympy.Matrix, shape (n, m)
         states : tuple of sympy.Symbol, length n
         """
-        _, sym = self._sdc_parts()
+        sym, error = self._sdc_sym()
+        if sym is None:
+            raise InputError(error)  # the config layer names model.source
         values = dict(zip(self._p, self.param_vector(params), strict=True))
         A, B = (M.xreplace(values) for M in sym)
         return A, B, tuple(self._x)
 
     def sdc(self, x, params=None):
-        (fa, fb), _ = self._sdc_parts()
+        fa, fb = self._sdc_functions()
         p = self.param_vector(params)
         x = np.asarray(x, float)
         A = np.array(fa(*x, *p), dtype=float).reshape(self.n, self.n)
@@ -344,16 +448,49 @@ class EquationPlant(Plant):
         Every user name is replaced by its access path (``x[k]``, ``u[k]``, ``d[k]``, ``p[k]``,
         ``t``) before printing, so no name of the config reaches the C source.
         """
+        return self._product("c")
+
+    def _make_c_lines(self) -> list[str]:
         mapping = {s: f"x[{k}]" for k, s in enumerate(self._x)}
         mapping.update({s: f"u[{k}]" for k, s in enumerate(self._u)})
         mapping.update({s: f"d[{k}]" for k, s in enumerate(self._d)})
         mapping.update({s: f"p[{k}]" for k, s in enumerate(self._p)})
         mapping[self._t] = "t"
-        body = c_lines([f"out[{i}]" for i in range(self.n)], self._f, mapping)
-        return ("static FZ_INLINE void fz_plant(double t, const double *x, const double *u, "
-                "const double *d, const double *p, double *out)\n{\n"
-                "    (void)t; (void)x; (void)u; (void)d; (void)p;\n"
-                + "\n".join(body) + "\n}\n")
+        return c_lines([f"out[{i}]" for i in range(self.n)], self._f, mapping)
+
+
+#: what the plant's C statements may name: the arrays x, u, d, p and the time t
+_C_ARRAYS = frozenset({"x", "u", "d", "p"})
+_C_NAMES = frozenset({"t"})
+
+
+def _c_source(lines: list[str]) -> str:
+    """``fz_plant`` around the statements of :func:`fuzzysmc._ccode.c_lines`."""
+    return ("static FZ_INLINE void fz_plant(double t, const double *x, const double *u, "
+            "const double *d, const double *p, double *out)\n{\n"
+            "    (void)t; (void)x; (void)u; (void)d; (void)p;\n"
+            + "\n".join(lines) + "\n}\n")
+
+
+def _restore(name: str, data: dict, nargs: tuple, outputs: int):
+    """Product ``name`` from its cache entry (:func:`_cache.load` checked the bytes; this
+    checks the content). Raises EntryError, KeyError, TypeError or ValueError."""
+    if name == "c":
+        lines = data["lines"]
+        _cache.check_c_statements(lines, _C_ARRAYS, _C_NAMES, outputs)
+        return _c_source(lines)
+    if name == "sdc" and "error" in data:
+        if not isinstance(data["error"], str):
+            raise _cache.EntryError("the error is not a text")
+        return None, data["error"]
+    sources = data["sources"]
+    if not isinstance(sources, list) or len(sources) != len(nargs):
+        raise _cache.EntryError(f"expected {len(nargs)} sources")
+    fns: tuple[Callable, ...] = tuple(_cache.numpy_function(src, k)
+                                      for src, k in zip(sources, nargs, strict=True))
+    if name == "f":
+        return fns[0]
+    return (fns, "") if name == "sdc" else fns
 
 
 _RESERVED = frozenset({"pi", *_FUNCS})
