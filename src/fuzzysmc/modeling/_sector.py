@@ -15,10 +15,16 @@ reports it.
 Reduction (``max_premises``, ``fix_below``, ``merge_tol``) trades exactness for fewer rules: a
 premise is fixed at the middle of its range, or approximated by an affine function of another
 premise; the modelling error is then measured on samples and reported.
+
+For a plant from equations the result (matrices, premises, bounds, check, the premises' C and
+NumPy evaluator) is stored in the symbolic cache (:mod:`fuzzysmc.plants._cache`), keyed by the
+equations, the parameter values, the region and the options: a warm build imports neither
+sympy nor scipy.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -27,7 +33,9 @@ import numpy as np
 from ..errors import ModelError
 from ..fuzzy._membership import Complement, Linear
 from ..fuzzy._model import PremiseMap, TSModel
+from ..plants import _cache
 from ..plants._base import Plant
+from ..plants._equations import EquationPlant, _symbolic_key
 
 __all__ = ["SectorPremise", "SectorCheck", "SectorModel", "sector_model", "check_sector_model"]
 
@@ -186,6 +194,45 @@ def sector_model(plant: Plant, region: dict, *, max_premises: int | None = None,
         No symbolic SDC form, a missing or empty bound, an entry not finite on the region,
         or more than MAX_PREMISES premises after reduction.
     """
+    options = {"max_premises": max_premises, "fix_below": fix_below, "merge_tol": merge_tol,
+               "samples": samples, "seed": seed, "tol": tol}
+    key = _sector_key(plant, region, options)
+    if key is not None:
+        data = _cache.load("sector", key)
+        if data is not None:
+            try:
+                return _sector_from_data(plant, _region_box(region, list(plant.state_names)),
+                                         data)
+            except (_cache.EntryError, KeyError, TypeError, ValueError, IndexError) as exc:
+                _cache.log.info("the cached sector model is not usable (%s): deriving it "
+                                "again", exc)
+    sm, data = _derive(plant, region, **options)
+    if key is not None and data is not None:
+        _cache.store("sector", key, data)
+    return sm
+
+
+def _sector_key(plant: Plant, region: dict, options: dict) -> str | None:
+    """The cache key of a sector model of a plant from equations (None for another plant, or
+    a region the derivation refuses: it then says why)."""
+    cls = type(plant)
+    if not isinstance(plant, EquationPlant) or not _cache.enabled() or any(
+            getattr(cls, k) is not getattr(EquationPlant, k) for k in ("f", "sdc",
+                                                                      "sdc_symbolic")):
+        return None
+    try:
+        box = _region_box(region, list(plant.state_names))
+    except ModelError:
+        return None
+    material = {"equations": _symbolic_key(plant.spec),
+                "params": [float(v) for v in plant.param_vector()],
+                "box": sorted([k, lo, hi] for k, (lo, hi) in box.items()), "options": options}
+    return _cache.entry_key("sector", material, numeric=True)
+
+
+def _derive(plant: Plant, region: dict, *, max_premises, fix_below, merge_tol, samples, seed,
+            tol) -> tuple[SectorModel, dict | None]:
+    """The sector model and its cache entry (None when its evaluator is not cacheable)."""
     import sympy as sp
 
     sym = plant.sdc_symbolic()
@@ -243,12 +290,83 @@ def sector_model(plant: Plant, region: dict, *, max_premises: int | None = None,
     kept_p = tuple(replace(premises[k], name=f"z{q + 1}") for q, k in enumerate(kept))
     mid = [0.5 * (premises[k].lo + premises[k].hi) for k in fixed]
     fixed_p = tuple(replace(premises[k], value=v) for k, v in zip(fixed, mid, strict=True))
-    model = _vertex_model(plant, constant, kept_p, fixed_p, [exprs[k] for k in kept], X,
-                          tuple((k, lo, hi) for k, (lo, hi) in sorted(box.items())))
+    A, B = _vertex_matrices(constant, kept_p, fixed_p)
+    kept_exprs = [exprs[k] for k in kept]
+    fn, source = _premise_function(kept_exprs, X)
+    code = _premise_code(kept_exprs, X)
+    model = _ts_model(plant, A, B, kept_p, fn, code, _region_rows(box))
     check = check_sector_model(model, plant, _named(box, names), samples=samples, seed=seed + 1,
                                tol=tol)
-    return SectorModel(model=model, region=_named(box, names), premises=kept_p, fixed=fixed_p,
-                       check=check, candidates=len(candidates))
+    sm = SectorModel(model=model, region=_named(box, names), premises=kept_p, fixed=fixed_p,
+                     check=check, candidates=len(candidates))
+    data = {"A": A, "B": B, "premises": [dataclasses.asdict(q) for q in kept_p],
+            "fixed": [dataclasses.asdict(q) for q in fixed_p], "check": check.to_dict(),
+            "candidates": len(candidates), "evaluate": source, "code": list(code)}
+    try:  # what the loader refuses is not stored
+        for text in code:
+            _cache.check_c_expression(text, frozenset({"x"}))
+    except _cache.EntryError as exc:
+        _cache.log.debug("not caching the sector model: %s", exc)
+        return sm, None
+    return sm, (data if kept_exprs == [] or source is not None else None)
+
+
+def _region_rows(box: dict) -> tuple:
+    return tuple((k, lo, hi) for k, (lo, hi) in sorted(box.items()))
+
+
+def _premise_from(d: dict) -> SectorPremise:
+    """A premise from its cache entry (types checked)."""
+    fields = {f.name for f in dataclasses.fields(SectorPremise)}
+    if not isinstance(d, dict) or set(d) != fields:
+        raise _cache.EntryError("not a premise")
+    entries = tuple((str(M), int(i), int(j), float(a), float(b)) for M, i, j, a, b in d["entries"])
+    if any(M not in ("A", "B") for M, *_ in entries):
+        raise _cache.EntryError("not a premise entry")
+    value = d["value"]
+    return SectorPremise(name=_text(d["name"]), expr=_text(d["expr"]),
+                         states=tuple(_text(v) for v in d["states"]), lo=float(d["lo"]),
+                         hi=float(d["hi"]), entries=entries, influence=float(d["influence"]),
+                         approximate=tuple(_text(v) for v in d["approximate"]),
+                         value=None if value is None else float(value))
+
+
+def _text(v) -> str:
+    if not isinstance(v, str):
+        raise _cache.EntryError("expected a text")
+    return v
+
+
+def _sector_from_data(plant: Plant, box: dict, data: dict) -> SectorModel:
+    """The sector model of a cache entry (what :func:`_derive` stored)."""
+    names = list(plant.state_names)
+    kept = tuple(_premise_from(d) for d in data["premises"])
+    fixed = tuple(_premise_from(d) for d in data["fixed"])
+    r, n, m = 2 ** len(kept), plant.n, plant.m
+    A = np.array(data["A"], dtype=float)
+    B = np.array(data["B"], dtype=float)
+    if A.shape != (r, n, n) or B.shape != (r, n, m):
+        raise _cache.EntryError("the matrices do not have the model's shapes")
+    code = tuple(_text(c) for c in data["code"])
+    if len(code) != len(kept):
+        raise _cache.EntryError("one C expression per premise expected")
+    for text in code:
+        _cache.check_c_expression(text, frozenset({"x"}))
+    fn = _cache.numpy_function(data["evaluate"], n) if kept else None
+    check_d = data["check"]
+    if not isinstance(check_d, dict) or set(check_d) != {
+            f.name for f in dataclasses.fields(SectorCheck)}:
+        raise _cache.EntryError("not a check")
+    check = SectorCheck(samples=int(check_d["samples"]),
+                        max_rhs_error=float(check_d["max_rhs_error"]),
+                        max_rel_rhs_error=float(check_d["max_rel_rhs_error"]),
+                        max_matrix_error=float(check_d["max_matrix_error"]),
+                        outside_fraction=float(check_d["outside_fraction"]),
+                        worst_state=[float(v) for v in check_d["worst_state"]],
+                        exact=bool(check_d["exact"]), tol=float(check_d["tol"]))
+    model = _ts_model(plant, A, B, kept, fn, code, _region_rows(box))
+    return SectorModel(model=model, region=_named(box, names), premises=kept, fixed=fixed,
+                       check=check, candidates=int(data["candidates"]))
 
 
 def _named(box: dict, names: list) -> dict:
@@ -399,11 +517,8 @@ def _premise_code(exprs: list, X) -> tuple[str, ...]:
     return tuple(c_expr(e, mapping) for e in exprs)
 
 
-def _vertex_model(plant: Plant, constant: dict, kept, fixed, exprs: list, X,
-                  region_rows: tuple) -> TSModel:
-    """The 2^p vertex rules: rule bits choose hi (grade F) or lo (grade 1 - F) per premise."""
-    import sympy as sp
-
+def _vertex_matrices(constant: dict, kept, fixed) -> tuple[np.ndarray, np.ndarray]:
+    """A_i, B_i of the 2^p vertex rules: rule bits choose hi or lo per premise."""
     A0, B0 = constant["A"].copy(), constant["B"].copy()
     base = {"A": A0, "B": B0}
     for prem in fixed:
@@ -414,20 +529,42 @@ def _vertex_model(plant: Plant, constant: dict, kept, fixed, exprs: list, X,
     A = np.repeat(A0[None], r, axis=0)
     B = np.repeat(B0[None], r, axis=0)
     mats = {"A": A, "B": B}
+    for i in range(r):
+        for k, prem in enumerate(kept):
+            upper = not (i >> (p - 1 - k)) & 1
+            z = prem.hi if upper else prem.lo
+            for M, a_i, a_j, a, b in prem.entries:
+                mats[M][i, a_i, a_j] += a + b * z
+    return A, B
+
+
+def _premise_function(exprs: list, X):
+    """(the vectorisable g(x) of the premises, its cacheable source or None); (None, None)
+    without premises."""
+    import sympy as sp
+
+    if not exprs:
+        return None, None
+    fn = sp.lambdify(X, list(exprs), "numpy")
+    return _cache.portable(fn, len(X)) if _cache.enabled() else (fn, None)
+
+
+def _ts_model(plant: Plant, A: np.ndarray, B: np.ndarray, kept, fn, code: tuple,
+              region_rows: tuple) -> TSModel:
+    """The T-S model of the vertex rules: rule bits choose hi (grade F) or lo (grade 1 - F)
+    per premise; ``fn`` evaluates the premises g(x), ``code`` is their C."""
+    p = len(kept)
+    r = 2**p
     grades, rule_names = [], []
     ramps = [Linear(prem.lo, prem.hi) for prem in kept]
     for i in range(r):
         row, label = [], []
         for k, prem in enumerate(kept):
             upper = not (i >> (p - 1 - k)) & 1
-            z = prem.hi if upper else prem.lo
-            for M, a_i, a_j, a, b in prem.entries:
-                mats[M][i, a_i, a_j] += a + b * z
             row.append(ramps[k] if upper else Complement(ramps[k]))
             label.append(f"{prem.name}{'+' if upper else '-'}")
         grades.append(tuple(row))
         rule_names.append(" ".join(label) or "single")
-    fn = sp.lambdify(X, list(exprs), "numpy") if exprs else None
 
     def evaluate(x: np.ndarray) -> np.ndarray:
         x = np.atleast_2d(np.asarray(x, dtype=float))
@@ -436,7 +573,7 @@ def _vertex_model(plant: Plant, constant: dict, kept, fixed, exprs: list, X,
         cols = [np.broadcast_to(np.asarray(c, dtype=float), (x.shape[0],)) for c in fn(*x.T)]
         return np.column_stack(cols)
 
-    pmap = PremiseMap(names=tuple(prem.expr for prem in kept), code=_premise_code(exprs, X),
+    pmap = PremiseMap(names=tuple(prem.expr for prem in kept), code=tuple(code),
                       evaluate=evaluate)
     return TSModel(A, B, tuple(range(p)), tuple(grades), tuple(rule_names), plant.state_names,
                    premise_map=pmap, region=tuple(region_rows),
