@@ -17,6 +17,12 @@ that the kernel cache is warm:
 Warm means the kernel cache and the cache of the symbolic model (``FUZZYSMC_CACHE``) hold what
 these commands need; ``--cold`` points ``FUZZYSMC_CACHE`` at a fresh folder for every run
 instead (what a first run on a new machine pays, compiler included).
+
+The commands inherit the environment: with ``PYTHONDONTWRITEBYTECODE=1`` (set on some CI and
+development machines) no ``.pyc`` of fuzzysmc is ever written, and every start compiles its
+source again (about 0.13 s on a 2-core machine); ``--bytecode`` unsets it for the commands, as
+a user's installation has its bytecode (``__pycache__`` folders are then written beside the
+source, which git ignores).
 """
 
 from __future__ import annotations
@@ -59,9 +65,12 @@ def _time(argv: list[str], env: dict | None = None) -> float:
     return elapsed
 
 
-def _cold_env(tmp: Path, k: int) -> dict:
+def _env(*, bytecode: bool, cache: Path | None = None) -> dict:
     env = dict(os.environ)
-    env["FUZZYSMC_CACHE"] = str(tmp / f"cache-{k}")
+    if bytecode:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    if cache is not None:
+        env["FUZZYSMC_CACHE"] = str(cache)
     return env
 
 
@@ -70,6 +79,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cold", action="store_true", help="an empty FUZZYSMC_CACHE every run")
+    ap.add_argument("--bytecode", action="store_true", help="unset PYTHONDONTWRITEBYTECODE for "
+                    "the commands (fuzzysmc's .pyc are written and used, as in an installation)")
     ap.add_argument("--only", nargs="*", default=None, help="run only these commands (names "
                     "as printed, e.g. 'model paper.toml')")
     args = ap.parse_args()
@@ -79,10 +90,12 @@ def main() -> None:
             if args.only is not None and name not in args.only:
                 continue
             if args.cold:
-                runs = [_time(argv, _cold_env(Path(tmp), k)) for k in range(args.repeats)]
+                runs = [_time(argv, _env(bytecode=args.bytecode, cache=Path(tmp) / f"c{k}"))
+                        for k in range(args.repeats)]
             else:
-                _time(argv)  # warm: the caches and the OS file cache
-                runs = [_time(argv) for _ in range(args.repeats)]
+                env = _env(bytecode=args.bytecode)
+                _time(argv, env)  # warm: the caches, the bytecode and the OS file cache
+                runs = [_time(argv, env) for _ in range(args.repeats)]
             out[name] = {"median_s": statistics.median(runs), "min_s": min(runs),
                          "max_s": max(runs)}
     if args.json:
@@ -91,7 +104,7 @@ def main() -> None:
     for name, r in out.items():
         print(f"{name:<22} median {r['median_s']:.3f} s (min {r['min_s']:.3f}, max "
               f"{r['max_s']:.3f}), {args.repeats} fresh processes"
-              + (", cold caches" if args.cold else ""))
+              + (", cold caches" if args.cold else "") + (", bytecode" if args.bytecode else ""))
 
 
 if __name__ == "__main__":
