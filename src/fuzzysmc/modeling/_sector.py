@@ -35,7 +35,7 @@ from ..fuzzy._membership import Complement, Linear
 from ..fuzzy._model import PremiseMap, TSModel
 from ..plants import _cache
 from ..plants._base import Plant
-from ..plants._equations import EquationPlant, _symbolic_key
+from ..plants._equations import EquationPlant
 
 __all__ = ["SectorPremise", "SectorCheck", "SectorModel", "sector_model", "check_sector_model"]
 
@@ -224,14 +224,15 @@ def _sector_key(plant: Plant, region: dict, options: dict) -> str | None:
         box = _region_box(region, list(plant.state_names))
     except ModelError:
         return None
-    material = {"equations": _symbolic_key(plant.spec),
+    material = {"equations": plant._key,
                 "params": [float(v) for v in plant.param_vector()],
                 "box": sorted([k, lo, hi] for k, (lo, hi) in box.items()), "options": options}
     return _cache.entry_key("sector", material, numeric=True)
 
 
-def _derive(plant: Plant, region: dict, *, max_premises, fix_below, merge_tol, samples, seed,
-            tol) -> tuple[SectorModel, dict | None]:
+def _derive(plant: Plant, region: dict, *, max_premises: int | None, fix_below: float,
+            merge_tol: float, samples: int, seed: int,
+            tol: float) -> tuple[SectorModel, dict | None]:
     """The sector model and its cache entry (None when its evaluator is not cacheable)."""
     import sympy as sp
 

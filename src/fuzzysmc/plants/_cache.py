@@ -21,14 +21,24 @@ Nothing loaded is trusted. An entry is a JSON file of data (numbers, matrices as
 generated C as text, and the NumPy evaluators as the Python source sympy's printer wrote) with
 the SHA-256 of its bytes in a sidecar ``.sha256`` file; it is read only when it is a regular
 file of this user's (no link followed) in the private folder, of bounded size, with the
-recorded SHA-256, the expected format, kind and key. A Python source is compiled only after
-its syntax tree is checked to be one function returning arithmetic on its arguments, numbers
-and an allow-list of NumPy functions (no attribute, subscript, import or builtin), and it runs
-without builtins; when it is first stored, every NumPy name it uses is checked to be the very
-object lambdify's namespace gave it, so the cached function computes bit for bit what the
-lambdified one does. A missing, truncated, corrupted or tampered entry is derived again and
-rewritten, silently (a log note). Entries are written to a temporary file and renamed into
-place, the sidecar first (a reader between the two sees a mismatch and derives again).
+recorded SHA-256, the expected format, kind and key. C text, which the compiled engine pastes
+into its source, is used only after it is checked to be the printer's statements and
+expressions: numbers, operators, ``<math.h>`` calls and the known arrays
+(:func:`check_c_expression`). A Python source is compiled only after its syntax tree is
+checked to be one function returning arithmetic on its arguments, numbers and an allow-list of
+NumPy functions (no attribute, subscript, import or builtin), and it runs without builtins;
+when it is first stored, every NumPy name it uses is checked to be the very object lambdify's
+namespace gave it, so the cached function computes bit for bit what the lambdified one does.
+Whatever the loader would refuse is not stored. A missing, truncated, corrupted or tampered
+entry is derived again and rewritten, silently (an INFO log note). Entries are written to a
+temporary file and renamed into place, the sidecar first (a reader between the two sees a
+mismatch and derives again).
+
+Bits: a warm load computes exactly what the process that derived the entry computed, and a
+fresh process derives exactly what the code before this cache did. sympy may print the same
+equations in another term order after other symbolic work in the same process (it did before
+the cache too), so an evaluator derived late in a long process can differ from a fresh one in
+the last bit; the cache pins the first derivation for every later process.
 """
 
 from __future__ import annotations
@@ -159,7 +169,7 @@ def entry_key(kind: str, material, *, numeric: bool = False) -> str:
     ``material``) and the versions of the code deriving it (with ``numeric``, numpy's and
     scipy's too: for products that sample and optimise)."""
     text = json.dumps([FORMAT, kind, material, _versions(numeric)], sort_keys=True,
-                      ensure_ascii=True)
+                      ensure_ascii=True, default=repr)  # NumPy scalars among the options
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -70,6 +70,7 @@ class _Symbols:
     t: Any
     f: list
 
+
 _FUNCS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "asin", "acos",
           "atan", "abs")
 #: the functions of the equations' grammar (names no state, input or parameter may take)
@@ -165,7 +166,7 @@ class EquationPlant(Plant):
             "EquationParams", [(k, float, dataclasses.field(default=float(v)))
                                for k, v in spec["params"].items()], frozen=True)
         self.params = params if params is not None else self.Params()
-        key = _symbolic_key(spec)
+        self._key = key = _symbolic_key(spec)
         shared = _SYMBOLIC.get(key)
         if shared is None:  # the symbolic work depends on the equations, not the values
             shared = {}
@@ -185,7 +186,7 @@ class EquationPlant(Plant):
         nx, nu, npar = self.n, self.m, len(self.spec["params"])
         nargs = {"f": (1 + nx + 2 * nu + npar,), "jacobian": (nx + nu + npar,) * 2,
                  "sdc": (nx + npar, nx + nu + npar), "c": ()}[name]
-        key = _cache.entry_key(f"plant-{name}", _symbolic_key(self.spec))
+        key = _cache.entry_key(f"plant-{name}", self._key)
         value = None
         data = _cache.load(f"plant-{name}", key)
         if data is not None:
@@ -233,12 +234,13 @@ class EquationPlant(Plant):
             sym = self._shared.setdefault("sym", self._parse(self.spec))
         return sym
 
-    _x = property(lambda self: self._symbols().x)
-    _u = property(lambda self: self._symbols().u)
-    _d = property(lambda self: self._symbols().d)
-    _p = property(lambda self: self._symbols().p)
-    _t = property(lambda self: self._symbols().t)
-    _f = property(lambda self: self._symbols().f)
+    # the sympy symbols (states, inputs, disturbances, parameters, time) and right-hand sides
+    _x = property(lambda self: self._symbols().x, doc="State symbols.")
+    _u = property(lambda self: self._symbols().u, doc="Input symbols.")
+    _d = property(lambda self: self._symbols().d, doc="Disturbance symbols (Dummies).")
+    _p = property(lambda self: self._symbols().p, doc="Parameter symbols.")
+    _t = property(lambda self: self._symbols().t, doc="The time (a Dummy).")
+    _f = property(lambda self: self._symbols().f, doc="Right-hand sides, u replaced by u + d.")
 
     def _parse(self, spec: dict) -> _Symbols:
         import sympy as sp
