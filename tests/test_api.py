@@ -18,7 +18,7 @@ SRC = ROOT / "src" / "fuzzysmc"
 
 #: the layers, lowest first; a module may import its own layer and the ones before it
 LAYERS = (
-    ("errors", "_io", "_json", "_expr", "_ccode", "_validate", "_options", "_registry", "_lazy",
+    ("errors", "_io", "_json", "_expr", "_ccode", "_validate", "_options", "_registry", "_lazy", "_figures",
      "_symcache"),
     ("fuzzy",),
     ("plants",),

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .._io import write_bytes_atomic  # noqa: E402
+from .._figures import figure_bytes, pyplot
+from .._io import write_bytes_atomic
 
 __all__ = ["PLOT_STYLE", "save", "fig_overlay", "fig_states", "fig_control", "fig_sliding", "fig_gains",
            "fig_memberships", "fig_paper_surface"]
@@ -35,29 +31,27 @@ def save(fig, path: Path, formats=("png",)) -> list[str]:
     names = []
     for fmt in formats:
         target = path.with_suffix("." + fmt)
-        meta = {"Date": None} if fmt == "svg" else {"Software": None} if fmt == "png" else {}
-        buf = io.BytesIO()
         try:
-            fig.savefig(buf, format=fmt, metadata=meta, bbox_inches="tight")
+            data = figure_bytes(fig, fmt)
         except (ValueError, OverflowError):  # values near 1e308: matplotlib cannot lay out
-            buf = _undrawable(fmt, meta)      # the ticks; the figure says so instead
-        write_bytes_atomic(target, buf.getvalue())
+            data = _undrawable(fmt)           # the ticks; the figure says so instead
+        write_bytes_atomic(target, data)
         names.append(target.name)
-    plt.close(fig)
+    pyplot().close(fig)
     return names
 
 
-def _undrawable(fmt: str, meta: dict) -> io.BytesIO:
+def _undrawable(fmt: str) -> bytes:
     """A figure that says why the real one could not be drawn (values too large to place
     ticks; the numbers are in the report and the data files)."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         fig = plt.figure(figsize=(6, 1.2))
         fig.text(0.5, 0.5, "not drawn: the values are too large to plot (beyond about 1e300); "
                  "see the data files", ha="center", va="center")
-        buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, metadata=meta)
+        data = figure_bytes(fig, fmt, tight=False)
         plt.close(fig)
-    return buf
+    return data
 
 
 def _label(res, i: int) -> str:
@@ -68,6 +62,7 @@ def _label(res, i: int) -> str:
 
 def fig_states(res, title: str):
     """Figure 1: x1..xn against time, one panel each."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         n = res.x.shape[1]
         fig, axes = plt.subplots(n, 1, figsize=(7, 1.7 * n + 0.6), sharex=True,
@@ -82,6 +77,7 @@ def fig_states(res, title: str):
 
 def fig_control(res, title: str):
     """Figure 2: the control input u(t)."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for k in range(res.u.shape[1]):
@@ -98,6 +94,7 @@ def fig_control(res, title: str):
 
 def fig_sliding(res, reaching_time, band: float):
     """S(t) with the reaching band and the reaching time marked."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for k in range(res.S.shape[1]):
@@ -115,6 +112,7 @@ def fig_sliding(res, reaching_time, band: float):
 
 def fig_gains(res):
     """Adaptive gains rho0_hat, rho1_hat of (22)."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         ax.plot(res.t, res.rho[:, 0], label="rho0_hat")
@@ -128,6 +126,7 @@ def fig_gains(res):
 
 def fig_memberships(res, rule_names):
     """Normalised grades h_i(t)."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
         for i in range(res.h.shape[1]):
@@ -142,6 +141,7 @@ def fig_memberships(res, rule_names):
 
 def fig_paper_surface(res_paper, res_corrected, state_indices=(0, 2)):
     """The same scenario on the paper's surface (Theorem 1) and on the corrected one."""
+    plt = pyplot()
     with plt.rc_context(PLOT_STYLE):
         k = len(state_indices) + 1
         fig, axes = plt.subplots(k, 1, figsize=(7, 2.0 * k + 0.6), sharex=True,
@@ -166,6 +166,7 @@ def fig_paper_surface(res_paper, res_corrected, state_indices=(0, 2)):
 
 def fig_overlay(results: dict, title: str, state_indices=(0, 2)):
     """x1, x3 and u of several controllers on one scenario (``results``: label -> result)."""
+    plt = pyplot()
     first = next(iter(results.values()))
     idx = [i for i in state_indices if i < first.x.shape[1]]
     with plt.rc_context(PLOT_STYLE):

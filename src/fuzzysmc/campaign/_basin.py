@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .._figures import figure_bytes, pyplot
 from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..guarantee import disturbance_bound_of
 from ..sim import require_compiler, run
@@ -282,13 +283,11 @@ def write_basin(root, summary: dict) -> None:
 def basin_figure(summary: dict) -> dict[str, bytes]:
     """The outcome of every cell per controller, the certified ellipse over it and the region
     box; returns the PNG and SVG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
     from ..analysis import PLOT_STYLE
+
+    plt = pyplot()
 
     names = list(summary["controllers"])
     xs, ys = (np.array(v) for v in summary["axes"])
@@ -340,12 +339,7 @@ def basin_figure(summary: dict) -> dict[str, bytes]:
                     plt.Line2D([], [], color="0.3", ls="--", lw=0.9)]
         labels += ["saturated", "certified set", "validity region"]
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
-        out = {}
-        for fmt in ("png", "svg"):
-            data = io.BytesIO()
-            meta = {"Date": None} if fmt == "svg" else {"Software": None}
-            fig.savefig(data, format=fmt, metadata=meta)
-            out[fmt] = data.getvalue()
+        out = {fmt: figure_bytes(fig, fmt, tight=False) for fmt in ("png", "svg")}
         plt.close(fig)
     return out
 

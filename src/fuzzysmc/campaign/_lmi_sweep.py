@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._figures import figure_bytes, pyplot
 from .._io import OutputFolder, write_bytes_atomic, write_json_atomic, write_text_atomic
 from .._options import REQUIRED, Key, default_of
 from ..design import (
@@ -291,12 +292,9 @@ _MARKERS = ("o", "s", "D", "^", "v", "P", "X", "*", "<", ">", "h", "p")
 
 def _figure(root, spec: SweepSpec, summary: dict) -> None:
     """The certified points of each relaxation on the parameter plane (Fang 2006, Fig. 2)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from ..analysis import PLOT_STYLE
+
+    plt = pyplot()
 
     names = [p["name"] for p in summary["parameters"]]
     pts = summary["points"]
@@ -317,8 +315,5 @@ def _figure(root, spec: SweepSpec, summary: dict) -> None:
         ax.set_title(f"certified points ({spec.target}) of {total}")
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         for fmt in ("png", "svg"):
-            data = io.BytesIO()
-            meta = {"Date": None} if fmt == "svg" else {"Software": None}
-            fig.savefig(data, format=fmt, metadata=meta, bbox_inches="tight")
-            write_bytes_atomic(root / f"sweep.{fmt}", data.getvalue())
+            write_bytes_atomic(root / f"sweep.{fmt}", figure_bytes(fig, fmt))
         plt.close(fig)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._figures import pyplot
 from .._io import write_json_atomic, write_text_atomic
 from ..analysis import Document, plots
 from ..analysis import format_number as _fmt
@@ -105,8 +106,7 @@ def write_summary(store: CampaignStore, spec: CampaignSpec, plan: CampaignPlan,
 
 def _figures(store: CampaignStore, table, plan: CampaignPlan) -> dict:
     """Envelopes of x1 and u1 over the runs and histograms of reaching / settling time."""
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     sim = plan.simulation
     ctrl = table.column("controller").to_numpy(zero_copy_only=False)
     T = table.schema.field("x1_trace").type.list_size

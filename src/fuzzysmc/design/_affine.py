@@ -13,9 +13,12 @@ The same relaxation code runs on plain NumPy arrays for the independent recheck
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["Aff", "Variables", "bmat", "sym_basis"]
 
@@ -57,6 +60,7 @@ class Aff:
     # -- construction --------------------------------------------------------------------
     @classmethod
     def constant(cls, M: np.ndarray, nv: int = 0) -> Aff:
+        import scipy.sparse as sp
         M = np.atleast_2d(np.asarray(M, dtype=float))
         return cls(M, sp.csr_matrix((M.size, nv)))
 
@@ -99,6 +103,7 @@ class Aff:
 
     def __rmatmul__(self, M):
         """M @ self for a constant matrix M (p x rows)."""
+        import scipy.sparse as sp
         M = np.atleast_2d(np.asarray(M, dtype=float))
         rows, cols = self.shape
         lin = sp.kron(sp.csr_matrix(M), sp.identity(cols, format="csr"), format="csr")
@@ -106,6 +111,7 @@ class Aff:
 
     def __matmul__(self, M):
         """self @ M for a constant matrix M (cols x q)."""
+        import scipy.sparse as sp
         if isinstance(M, Aff):
             raise TypeError("a product of two affine expressions is not affine")
         M = np.atleast_2d(np.asarray(M, dtype=float))
@@ -133,6 +139,7 @@ def bmat(blocks: list[list]) -> Aff | np.ndarray:
 
     Without any Aff block the result is a plain ndarray (the NumPy recheck path).
     """
+    import scipy.sparse as sp
     heights = [next(b.shape[0] for b in row if b is not None) for row in blocks]
     widths = [next(row[c].shape[1] for row in blocks if row[c] is not None)
               for c in range(len(blocks[0]))]
@@ -178,6 +185,7 @@ class Variables:
 
     def symmetric(self, name: str, n: int) -> Aff:
         """A symmetric n x n variable (n(n+1)/2 entries)."""
+        import scipy.sparse as sp
         E = sym_basis(n)
         k = E.shape[0]
         off = self._take(name, k, (n, n), True)
@@ -187,6 +195,7 @@ class Variables:
 
     def full(self, name: str, rows: int, cols: int) -> Aff:
         """A rows x cols variable (row-major entries)."""
+        import scipy.sparse as sp
         k = rows * cols
         off = self._take(name, k, (rows, cols), False)
         coeff = sp.hstack([sp.csr_matrix((k, off)), sp.identity(k, format="csr")], format="csr")

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.linalg as sla
 
 from ..errors import DesignError, InputError
 from ..fuzzy import TSModel
@@ -61,6 +60,7 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray | None = None,
     K : ndarray (m, n)
     S : ndarray (n, n)
     """
+    import scipy.linalg as sla
     n, m = B.shape
     Q = np.eye(n) if Q is None else np.asarray(Q, dtype=float)
     R = np.eye(m) if R is None else np.asarray(R, dtype=float)

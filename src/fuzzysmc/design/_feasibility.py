@@ -24,7 +24,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from ._affine import Aff, Variables
 from ._certificate import lmi_proof, relaxation_blocks
@@ -100,6 +99,7 @@ class _DataLinearContext(SolverContext):
 
     def _times_data(self, L: Aff, l: int) -> Aff:
         """theta_l L for an expression L of X and F only: its columns moved into DATA."""
+        import scipy.sparse as sp
         coo = L.coeff.tocoo()
         cols = l * self.n_xf + (coo.col - self.off_xf)
         coeff = sp.csr_matrix((coo.data, (coo.row, cols)), shape=(coo.shape[0], self.off_xf))
@@ -143,6 +143,7 @@ class FeasibilityProblem:
     """
 
     def __init__(self, relaxation: str, r: int, n: int, m: int, shape=()):
+        import scipy.sparse as sp
         self.relaxation, self.r, self.n, self.m = relaxation, r, n, m
         self.shape = tuple(np.asarray(a, dtype=float) for a in shape)
         ctx = _DataLinearContext(r, n, m, self.shape)
@@ -174,6 +175,7 @@ class FeasibilityProblem:
 
     def _conic_matrix(self, ctx, blocks):
         """(A as csr, b) of A x + s = b over all PSD cones, x = (DATA, v, t)."""
+        import scipy.sparse as sp
         self._cones = []
         rows, cols, vals, b = [], [], [], []
         offset = 0
@@ -220,6 +222,7 @@ class FeasibilityProblem:
             Threshold of the NumPy recheck (normalised, absolute).
         """
         import clarabel
+        import scipy.sparse as sp
 
         t0 = time.perf_counter()
         scaling = Scaling.for_data(A, B) if normalize else Scaling.identity(self.n)

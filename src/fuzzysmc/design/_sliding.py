@@ -13,7 +13,6 @@ import itertools
 import math
 
 import numpy as np
-import scipy.linalg as sla
 
 __all__ = [
     "surface_matrix",
@@ -88,6 +87,7 @@ def reduced_sliding_matrix(A_h: np.ndarray, B_h: np.ndarray, C: np.ndarray) -> n
     -------
     A_red : ndarray, shape (n - m, n - m)
     """
+    import scipy.linalg as sla
     n = A_h.shape[0]
     K = sla.null_space(C)
     Pi = np.eye(n) - B_h @ np.linalg.solve(C @ B_h, C)

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from .._figures import pyplot
 
 
 def plot_result(res, path=None):
     """Four stacked panels: states, input, S, gains. Returns the figure."""
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True, layout="constrained")
     for i in range(res.x.shape[1]):
         name = res.state_names[i] if res.state_names else f"x{i + 1}"
