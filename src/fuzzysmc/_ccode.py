@@ -16,6 +16,7 @@ every field is set, come from it); the fixed parts are real C files shipped in
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass
 
 __all__ = ["c_lines", "c_expr", "CType", "CField", "CStruct", "FilledStruct", "fixed_c",
@@ -124,10 +125,23 @@ class CStruct:
     name: str
     fields: tuple[CField, ...]
 
-    @property
+    @functools.cached_property
     def names(self) -> tuple[str, ...]:
         """The field names, in order."""
         return tuple(f.name for f in self.fields)
+
+    @functools.cached_property
+    def _fill_plan(self) -> tuple[tuple[str, str], ...]:
+        """(name, "array" | "real" | "int") of each field, for :meth:`fill` (once per
+        struct: a campaign fills two structs per run)."""
+        plan = []
+        for f in self.fields:
+            if not isinstance(f.ctype, CType) or f.count:
+                plan.append((f.name, "unfillable"))
+            else:
+                plan.append((f.name, "array" if f.ctype.pointer else
+                             "real" if f.ctype is CType.REAL else "int"))
+        return tuple(plan)
 
     def typedef(self) -> str:
         """``typedef struct { ... } name;`` with each field's meaning as a comment."""
@@ -163,22 +177,26 @@ class CStruct:
         """
         import numpy as np
 
-        self._check_keys(values)
+        if len(values) != len(self.fields) or not all(n in values for n in self.names):
+            self._check_keys(values)
         cdata = ffi.new(f"{self.name} *")
+        doubles = ffi.typeof("double[]")
         keep = []
-        for f in self.fields:
-            v = values[f.name]
-            if not isinstance(f.ctype, CType) or f.count:
-                raise TypeError(f"{self.name}.{f.name}: only scalar and pointer fields are "
-                                "filled from Python")
-            if f.ctype.pointer:
+        for name, kind in self._fill_plan:
+            v = values[name]
+            if kind == "array":
                 arr = np.ascontiguousarray(v, dtype=np.float64)
                 if arr.size == 0:
                     arr = np.zeros(1)
                 keep.append(arr)
-                setattr(cdata, f.name, ffi.cast("double *", ffi.from_buffer(arr)))
+                setattr(cdata, name, ffi.from_buffer(doubles, arr))
+            elif kind == "real":
+                setattr(cdata, name, float(v))
+            elif kind == "int":
+                setattr(cdata, name, int(v))
             else:
-                setattr(cdata, f.name, float(v) if f.ctype is CType.REAL else int(v))
+                raise TypeError(f"{self.name}.{name}: only scalar and pointer fields are "
+                                "filled from Python")
         return FilledStruct(cdata, tuple(keep))
 
     def initializer(self, values) -> str:
