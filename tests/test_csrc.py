@@ -14,7 +14,16 @@ import pytest
 
 from fuzzysmc._ccode import CField, CStruct, CType, fixed_c, real_literal
 from fuzzysmc.sim._cbuild import ffi, find_compiler, load_library
-from fuzzysmc.sim._cgen import FZ_IN, FZ_OUT, LoopSpec, cdef, render, sizes_c, switch_c
+from fuzzysmc.sim._cgen import (
+    DATA_ACCESS,
+    FZ_IN,
+    FZ_OUT,
+    LoopSpec,
+    cdef,
+    render,
+    sizes_c,
+    switch_c,
+)
 from fuzzysmc.sim._integrators import INTEGRATORS, get_integrator, tableau_c
 from fuzzysmc.sim._status import Status, status_defines
 
@@ -30,6 +39,7 @@ void t_grade_rates(const double *Z, const double *x, const double *dh, double *h
 def _linalg_lib(nu: int, nx: int = 3, nr: int = 2, np_: int = 2):
     src = "\n".join([
         fixed_c("fz_base.h"), sizes_c(nx, nu, nr, np_), fixed_c("fz_linalg.h"),
+        fixed_c("fz_rates.h"),
         "int t_lu_solve(double *M, double *b) { int piv[FZ_NU]; int ok = fz_lu(M, piv);"
         " if (ok) fz_solve(M, piv, b); return ok; }",
         "double t_norm(const double *M) { return fz_norm(M); }",
@@ -143,7 +153,8 @@ def test_a_tableau_that_is_not_explicit_is_refused():
 def test_every_fixed_file_compiles_warning_free_in_both_precisions(tmp_path, precision):
     """The fixed files with a generated header of sizes, struct and stubs, in C99 with
     -Wall -Wextra -pedantic -Werror (and -Wdouble-promotion -Wfloat-conversion for float):
-    fz_law.h in each C'x mode and controller kind, fz_disturbance.h, fz_loop.c, fz_stepper.c."""
+    fz_law.h in each C'x mode (with fz_linalg.h, and fz_rates.h for a C'x term),
+    fz_feedback.h, fz_disturbance.h, fz_loop.c, fz_stepper.c."""
     cc = find_compiler()[0]
     extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if precision == "float" else []
     grades = ("static inline int fz_grades(const fz_real *x, const fz_real *p, fz_real *h,"
@@ -154,11 +165,15 @@ def test_every_fixed_file_compiles_warning_free_in_both_precisions(tmp_path, pre
              " out[0] = x[1]; out[1] = u[0] + d[0]; }")
     for controller, cdot in (("smc", "none"), ("smc", "exact"), ("smc", "robust"),
                              ("feedback", "none")):
+        if controller == "feedback":
+            law = [fixed_c("fz_feedback.h")]
+        else:
+            law = [switch_c("sat"), fixed_c("fz_linalg.h"),
+                   fixed_c("fz_rates.h") if cdot != "none" else "",
+                   f"#define FZ_CDOT FZ_CDOT_{cdot.upper()}", fixed_c("fz_law.h")]
         parts = ["#define FZ_SINGLE" if precision == "float" else "", fixed_c("fz_base.h"),
                  sizes_c(2, 1, 2, 1), status_defines(), FZ_IN.typedef(), FZ_OUT.typedef(),
-                 switch_c("sat"), grades, fixed_c("fz_linalg.h"),
-                 f"#define FZ_FEEDBACK {int(controller == 'feedback')}",
-                 f"#define FZ_CDOT FZ_CDOT_{cdot.upper()}", fixed_c("fz_law.h"), plant,
+                 DATA_ACCESS, grades, *law, plant,
                  fixed_c("fz_disturbance.h"), tableau_c(get_integrator("rk4")),
                  fixed_c("fz_loop.c"), fixed_c("fz_stepper.c")]
         src = tmp_path / f"{controller}_{cdot}.c"

@@ -4,18 +4,34 @@
  * <tgmath.h> picks the float maths functions and FZ_R(1.5) is the float literal 1.5f, so no
  * expression is promoted to double). FZ_INLINE asks GNU-compatible compilers to inline the
  * functions of one integration stage; other compilers get plain C99 inline.
+ *
+ * fz_finite(v) tells whether v is neither an infinity nor a NaN from its IEEE 754 bits (the
+ * exponent field not all ones), not from isfinite(): -ffast-math and -ffinite-math-only let
+ * a compiler assume every value finite and fold isfinite() to 1, but it cannot assume
+ * anything about the bits of an integer copied with memcpy. The build refuses a fz_real that
+ * is not an IEEE 754 binary64 (double) or binary32 (float) of that size.
  */
 #ifndef FZ_BASE_H
 #define FZ_BASE_H
+
+#include <stdint.h>
+#include <string.h>
+#include <float.h>
 
 #if defined(FZ_SINGLE)
 #include <tgmath.h>
 typedef float fz_real;
 #define FZ_R(v) v##f
+#if FLT_MANT_DIG != 24 || FLT_MAX_EXP != 128
+#error "fuzzysmc: float is not IEEE 754 binary32 (fz_finite reads its bits)"
+#endif
 #else
 #include <math.h>
 typedef double fz_real;
 #define FZ_R(v) v
+#if DBL_MANT_DIG != 53 || DBL_MAX_EXP != 1024
+#error "fuzzysmc: double is not IEEE 754 binary64 (fz_finite reads its bits)"
+#endif
 #endif
 
 #if defined(__GNUC__)
@@ -23,5 +39,19 @@ typedef double fz_real;
 #else
 #define FZ_INLINE inline
 #endif
+
+/* 1 when v is finite (neither infinite nor NaN), from its bits: see the comment above */
+static inline int fz_finite(fz_real v)
+{
+#if defined(FZ_SINGLE)
+    uint32_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    return (bits & UINT32_C(0x7f800000)) != UINT32_C(0x7f800000);
+#else
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    return (bits & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+#endif
+}
 
 #endif

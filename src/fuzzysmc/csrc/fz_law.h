@@ -1,8 +1,10 @@
-/* fz_law.h: the looping form of the control law, for structures too large to write out
- * (fuzzysmc.sim._cgen.law_unit; the written-out form computes the same law from the same data).
+/* fz_law.h: the looping form of the control law (21)-(22), for structures too large to write
+ * out (fuzzysmc.sim._cgen.law_unit; the written-out form computes the same law from the same
+ * data).
  *
- * Needs fz_base.h, fz_linalg.h, the grade function fz_grades, the fz_in struct and:
- *   FZ_FEEDBACK  1 for PDC / linear state feedback, 0 for the adaptive SMC (21)-(22)
+ * Needs fz_base.h, fz_linalg.h (and fz_rates.h when C'x is compensated), the grade function
+ * fz_grades, the law's data read as FZ_D(field) (the fz_in struct D: FZ_D(A) is D->A in the
+ * engine, the design's constant in an exported controller) and:
  *   FZ_CDOT      FZ_CDOT_NONE, FZ_CDOT_EXACT (24) or FZ_CDOT_ROBUST (25)
  *   FZ_SWITCH(s, w)  the switching function of one component s of S, width w
  *   FZ_OK, FZ_LAW_UNDEFINED  status codes (fuzzysmc.sim._status.Status)
@@ -13,31 +15,6 @@
 #define FZ_CDOT_EXACT 1
 #define FZ_CDOT_ROBUST 2
 
-#if FZ_FEEDBACK
-/* PDC / linear state feedback u = -sum_i h_i K_i x, saturated to umax */
-static FZ_INLINE int fz_law(const fz_in *D, const fz_real *x, const fz_real *rho, fz_real *u,
-                            fz_real *rhod, fz_real *S, fz_real *h, fz_real *dh, int *sat)
-{
-    int st = fz_grades(x, D->upar, h, dh) ? FZ_OK : FZ_LAW_UNDEFINED;
-    (void)rho;
-    *sat = 0;
-    for (int a = 0; a < FZ_NU; a++) {
-        fz_real acc = FZ_R(0.0);
-        for (int i = 0; i < FZ_NR; i++)
-            for (int b = 0; b < FZ_NX; b++) acc += h[i] * D->K[(i * FZ_NU + a) * FZ_NX + b] * x[b];
-        fz_real ua = -acc;
-        if (ua > D->umax || ua < -D->umax) {
-            *sat = 1;
-            ua = fmin(fmax(ua, -D->umax), D->umax);
-        }
-        u[a] = ua;
-        S[a] = FZ_R(0.0);
-    }
-    rhod[0] = FZ_R(0.0);
-    rhod[1] = FZ_R(0.0);
-    return st;
-}
-#else
 /* Global law (21) with adaptive laws (22) and the C'x term of (24)-(25) at (x, rho) */
 static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
                             const fz_real *restrict rho, fz_real *restrict u,
@@ -45,19 +22,19 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
                             fz_real *restrict dh, int *restrict sat)
 {
     int st = FZ_OK;
-    if (!fz_grades(x, D->upar, h, dh)) st = FZ_LAW_UNDEFINED;
+    if (!fz_grades(x, FZ_D(upar), h, dh)) st = FZ_LAW_UNDEFINED;
     fz_real Ah[FZ_NX * FZ_NX], Bh[FZ_NX * FZ_NU], GB[FZ_NX * FZ_NU], LM[FZ_NU * FZ_NU];
     fz_real C[FZ_NU * FZ_NX], Ax[FZ_NX], v[FZ_NU], CB[FZ_NU * FZ_NU], LCB[FZ_NU * FZ_NU];
     fz_real z[FZ_NU];
     int pM[FZ_NU], pCB[FZ_NU];
     /* A(h), B(h) of (2) */
-    fz_blend(h, D->A, FZ_NX * FZ_NX, Ah);
-    fz_blend(h, D->B, FZ_NX * FZ_NU, Bh);
+    fz_blend(h, FZ_D(A), FZ_NX * FZ_NX, Ah);
+    fz_blend(h, FZ_D(B), FZ_NX * FZ_NU, Bh);
     /* C(h) = M^-1 B^T W with M = B^T G B, eq. (5); M factored once */
     for (int a = 0; a < FZ_NX; a++)
         for (int b = 0; b < FZ_NU; b++) {
             fz_real acc = FZ_R(0.0);
-            for (int k = 0; k < FZ_NX; k++) acc += D->G[a * FZ_NX + k] * Bh[k * FZ_NU + b];
+            for (int k = 0; k < FZ_NX; k++) acc += FZ_D(G)[a * FZ_NX + k] * Bh[k * FZ_NU + b];
             GB[a * FZ_NU + b] = acc;
         }
     for (int a = 0; a < FZ_NU; a++)
@@ -71,7 +48,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
         fz_real col[FZ_NU];
         for (int a = 0; a < FZ_NU; a++) {
             fz_real acc = FZ_R(0.0);
-            for (int k = 0; k < FZ_NX; k++) acc += Bh[k * FZ_NU + a] * D->W[k * FZ_NX + b];
+            for (int k = 0; k < FZ_NX; k++) acc += Bh[k * FZ_NU + a] * FZ_D(W)[k * FZ_NX + b];
             col[a] = acc;
         }
         fz_solve(LM, pM, col);
@@ -104,17 +81,17 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
     }
     const fz_real Sn = sqrt(Sn2);
     const fz_real cbn = fz_norm(CB);
-    fz_real phi = cbn * (rho[0] + rho[1] * xn) + D->epsilon;   /* phi-hat of (22) */
+    fz_real phi = cbn * (rho[0] + rho[1] * xn) + FZ_D(epsilon);   /* phi-hat of (22) */
 #if FZ_CDOT == FZ_CDOT_EXACT
     /* C'x = M^-1 (B'^T W x - M' S), B' = sum h_i' B_i, M' = B'^T G B + B^T G B' (24) */
     {
         fz_real hd[FZ_NR], dB[FZ_NX * FZ_NU], dM[FZ_NU * FZ_NU], Wx[FZ_NX], q[FZ_NU];
-        fz_grade_rates(D->Z, x, dh, hd);
-        fz_blend(hd, D->B, FZ_NX * FZ_NU, dB);
+        fz_grade_rates(FZ_D(Z), x, dh, hd);
+        fz_blend(hd, FZ_D(B), FZ_NX * FZ_NU, dB);
         fz_dM(dB, GB, dM);
         for (int a = 0; a < FZ_NX; a++) {
             fz_real acc = FZ_R(0.0);
-            for (int b = 0; b < FZ_NX; b++) acc += D->W[a * FZ_NX + b] * x[b];
+            for (int b = 0; b < FZ_NX; b++) acc += FZ_D(W)[a * FZ_NX + b] * x[b];
             Wx[a] = acc;
         }
         for (int a = 0; a < FZ_NU; a++) {
@@ -130,15 +107,15 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
     /* the paper's bound ||N|| ||h'|| ||x|| of (22)/(25): ||N||^2 = sum_i ||dC/dh_i||_F^2 */
     {
         fz_real hd[FZ_NR], hn2 = FZ_R(0.0), nn2 = FZ_R(0.0), dM[FZ_NU * FZ_NU], q[FZ_NU];
-        fz_grade_rates(D->Z, x, dh, hd);
+        fz_grade_rates(FZ_D(Z), x, dh, hd);
         for (int i = 0; i < FZ_NR; i++) hn2 += hd[i] * hd[i];
         for (int i = 0; i < FZ_NR; i++) {
-            const fz_real *Bi = D->B + i * FZ_NX * FZ_NU;
+            const fz_real *Bi = FZ_D(B) + i * FZ_NX * FZ_NU;
             fz_dM(Bi, GB, dM);
             for (int b = 0; b < FZ_NX; b++) {
                 for (int a = 0; a < FZ_NU; a++) {
                     fz_real acc = FZ_R(0.0);
-                    for (int k = 0; k < FZ_NX; k++) acc += Bi[k * FZ_NU + a] * D->W[k * FZ_NX + b];
+                    for (int k = 0; k < FZ_NX; k++) acc += Bi[k * FZ_NU + a] * FZ_D(W)[k * FZ_NX + b];
                     for (int c = 0; c < FZ_NU; c++) acc -= dM[a * FZ_NU + c] * C[c * FZ_NX + b];
                     q[a] = acc;
                 }
@@ -149,7 +126,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
         phi += sqrt(nn2) * sqrt(hn2) * xn;
     }
 #endif
-    for (int a = 0; a < FZ_NU; a++) v[a] += phi * FZ_SWITCH(S[a], D->boundary_layer);
+    for (int a = 0; a < FZ_NU; a++) v[a] += phi * FZ_SWITCH(S[a], FZ_D(boundary_layer));
     /* u = -(C B)^-1 [C A x + C'x + phi sw(S)], saturated to umax (21) */
     for (int k = 0; k < FZ_NU * FZ_NU; k++) LCB[k] = CB[k];
     if (!fz_lu(LCB, pCB)) st = FZ_LAW_UNDEFINED;
@@ -158,24 +135,23 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
     *sat = 0;
     for (int a = 0; a < FZ_NU; a++) {
         fz_real ua = -z[a];
-        if (ua > D->umax || ua < -D->umax) {
+        if (ua > FZ_D(umax) || ua < -FZ_D(umax)) {
             *sat = 1;
-            ua = fmin(fmax(ua, -D->umax), D->umax);
+            ua = fmin(fmax(ua, -FZ_D(umax)), FZ_D(umax));
         }
         u[a] = ua;
     }
     /* adaptive laws (22), with dead zone, leakage and the bound rho_max */
-    if (Sn > D->deadzone) {
-        rhod[0] = D->gamma0 * Sn * cbn;
-        rhod[1] = D->gamma1 * Sn * cbn * xn;
+    if (Sn > FZ_D(deadzone)) {
+        rhod[0] = FZ_D(gamma0) * Sn * cbn;
+        rhod[1] = FZ_D(gamma1) * Sn * cbn * xn;
     } else {
         rhod[0] = FZ_R(0.0);
         rhod[1] = FZ_R(0.0);
     }
     for (int k = 0; k < 2; k++) {
-        rhod[k] -= D->leakage * rho[k];
-        if (rho[k] >= D->rho_max && rhod[k] > FZ_R(0.0)) rhod[k] = FZ_R(0.0);
+        rhod[k] -= FZ_D(leakage) * rho[k];
+        if (rho[k] >= FZ_D(rho_max) && rhod[k] > FZ_R(0.0)) rhod[k] = FZ_R(0.0);
     }
     return st;
 }
-#endif

@@ -5,7 +5,8 @@
  */
 
 /* LU with partial pivoting of the FZ_NU x FZ_NU matrix M in place; 0 when singular (a pivot
-   not above 1e-14 of the largest entry) */
+   not above 1e-14 of the largest entry, or not a number): such a pivot is replaced by 1, so
+   neither fz_lu nor fz_solve ever divides by zero (a caller discards the factors then) */
 static inline int fz_lu(fz_real *M, int *piv)
 {
     fz_real sc = FZ_R(0.0);
@@ -22,7 +23,10 @@ static inline int fz_lu(fz_real *M, int *piv)
                 M[k * FZ_NU + j] = M[best * FZ_NU + j];
                 M[best * FZ_NU + j] = tmp;
             }
-        if (!(fabs(M[k * FZ_NU + k]) > FZ_R(1e-14) * sc)) ok = 0;
+        if (!(fabs(M[k * FZ_NU + k]) > FZ_R(1e-14) * sc)) {
+            ok = 0;  /* the factors are not used: a unit pivot keeps every division defined */
+            M[k * FZ_NU + k] = FZ_R(1.0);
+        }
         for (int i = k + 1; i < FZ_NU; i++) {
             fz_real l = M[i * FZ_NU + k] / M[k * FZ_NU + k];
             M[i * FZ_NU + k] = l;
@@ -59,35 +63,6 @@ static inline void fz_blend(const fz_real *w, const fz_real *stack, int size, fz
         for (int i = 0; i < FZ_NR; i++) acc += w[i] * stack[i * size + k];
         out[k] = acc;
     }
-}
-
-/* grade rates h_i' = sum_j dh_i/dz_j z_j' with the premise rates z' = Z x */
-static inline void fz_grade_rates(const fz_real *Z, const fz_real *x, const fz_real *dh,
-                                  fz_real *hd)
-{
-    fz_real zd[FZ_NP1];
-    for (int j = 0; j < FZ_NP; j++) {
-        fz_real acc = FZ_R(0.0);
-        for (int b = 0; b < FZ_NX; b++) acc += Z[j * FZ_NX + b] * x[b];
-        zd[j] = acc;
-    }
-    for (int i = 0; i < FZ_NR; i++) {
-        fz_real acc = FZ_R(0.0);
-        for (int j = 0; j < FZ_NP; j++) acc += dh[i * FZ_NP + j] * zd[j];
-        hd[i] = acc;
-    }
-}
-
-/* dM = dB^T G B + B^T G dB (G symmetric; GB = G B): M = B^T G B differentiated along dB (24) */
-static inline void fz_dM(const fz_real *dB, const fz_real *GB, fz_real *dM)
-{
-    for (int a = 0; a < FZ_NU; a++)
-        for (int b = 0; b < FZ_NU; b++) {
-            fz_real acc = FZ_R(0.0);
-            for (int k = 0; k < FZ_NX; k++)
-                acc += dB[k * FZ_NU + a] * GB[k * FZ_NU + b] + GB[k * FZ_NU + a] * dB[k * FZ_NU + b];
-            dM[a * FZ_NU + b] = acc;
-        }
 }
 
 /* ||M|| of (22): |M| for 1 x 1, the spectral norm in closed form for 2 x 2, Frobenius above */

@@ -2,10 +2,13 @@
  * memberships built on it, fuzzysmc.fuzzy._membership). Needs fz_base.h. */
 static inline fz_real fz_sig(fz_real z, fz_real a, fz_real c)
 {
-    fz_real arg = -a * (z - c);
+    const fz_real arg = -a * (z - c);
+    fz_real s;
     if (arg >= FZ_R(0.0)) {
-        fz_real e = exp(-arg);
-        return e / (FZ_R(1.0) + e);
+        const fz_real e = exp(-arg);
+        s = e / (FZ_R(1.0) + e);
+    } else {
+        s = FZ_R(1.0) / (FZ_R(1.0) + exp(arg));
     }
-    return FZ_R(1.0) / (FZ_R(1.0) + exp(arg));
+    return s;
 }

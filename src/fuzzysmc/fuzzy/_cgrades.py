@@ -3,9 +3,10 @@
 One function per model, ``static inline int NAME(const double *x, const double *par, double *h,
 double *dh)``: the distinct membership functions of the model's :class:`GradeTable` are
 evaluated once each through their registry C form (:data:`fuzzysmc.fuzzy._membership.KINDS`),
-multiplied per rule (product t-norm), normalised; returns 0 where every weight is zero. The
-parameters are read from ``par`` (U x 4, row-major) at run time, so one compiled function serves
-every parameter set of the structure. Used by the closed-loop engine, the T-S plant and the
+multiplied per rule (product t-norm), normalised; returns 0 where every weight is zero (or
+their sum is not a number), and never divides by zero (the sum is tested first). The
+parameters are read from ``par`` (U x 4, row-major) at run time, so one compiled function
+serves every parameter set of the structure. Used by the closed-loop engine, the T-S plant and the
 exported controllers.
 """
 
@@ -60,7 +61,10 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
             others = "".join(f" * f{i}_{k}" for k in range(p) if k != j)
             lines.append(f"    const fz_real dw{i}_{j} = fd{i}_{j}{others};")
     lines.append("    const fz_real tot = " + " + ".join(f"w{i}" for i in range(r)) + ";")
-    lines.append("    const fz_real inv = FZ_R(1.0) / tot;")
+    # the sum is tested before it divides: all weights zero (outside the model's region) or
+    # not a number gives 0, and the division is by 1 then (no trap on a zero divisor)
+    lines.append("    const int ok = tot > FZ_R(0.0);")
+    lines.append("    const fz_real inv = FZ_R(1.0) / (ok ? tot : FZ_R(1.0));")
     for i in range(r):
         lines.append(f"    h[{i}] = w{i} * inv;")
     for j in range(p):
@@ -68,6 +72,6 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
         for i in range(r):
             lines.append(f"    dh[{i * p + j}] = (dw{i}_{j} - h[{i}] * dt{j}) * inv;")
     if p == 0:
-        lines.append("    (void)dh;")
-    lines += ["    return tot > FZ_R(0.0);", "}", ""]
+        lines.append("    dh[0] = FZ_R(0.0);  /* no premises: no rates (dh has one slot) */")
+    lines += ["    return ok;", "}", ""]
     return "\n".join(lines)

@@ -9,7 +9,8 @@ run-time data in the ``fz_in`` struct, declared once in :data:`FZ_IN` (the C typ
 declaration and the Python filling, which checks that every field is set, come from it).
 
 The fixed C is in real files of ``fuzzysmc/csrc`` (``fz_base.h``, ``fz_linalg.h``,
-``fz_law.h``, ``fz_disturbance.h``, ``fz_loop.c``, ``fz_stepper.c``); this module emits what
+``fz_rates.h``, ``fz_law.h``, ``fz_feedback.h``, ``fz_disturbance.h``, ``fz_loop.c``,
+``fz_stepper.c``); this module emits what
 depends on the structure: the sizes as ``#define`` (every loop gets a compile-time trip
 count), the status codes (:class:`~fuzzysmc.sim._status.Status`), the switching function
 ``FZ_SWITCH``, the integrator's stages (:func:`~fuzzysmc.sim._integrators.tableau_c`), the
@@ -25,15 +26,15 @@ from dataclasses import dataclass
 from .._ccode import CField, CStruct, CType, fixed_c
 from ..control._switching import get_switching
 from ..fuzzy._membership import sigmoid_c
-from ._claw import can_unroll, unrolled_law_c
+from ._claw import can_unroll, unrolled_fields, unrolled_law_c
 from ._integrators import get_integrator, tableau_c
 from ._status import status_defines
 
 __all__ = ["LoopSpec", "FZ_IN", "FZ_OUT", "LAW_FIELDS", "DISTURBANCE_FIELDS", "render",
-           "law_unit", "sizes_c", "switch_c", "cdef", "stepper_source", "CONTROLLERS",
-           "CDOT_MODES"]
+           "law_unit", "law_fields", "DATA_ACCESS", "sizes_c", "switch_c", "cdef",
+           "stepper_source", "CONTROLLERS", "CDOT_MODES"]
 
-#: controller kinds of the engine and their C switch (``FZ_FEEDBACK``)
+#: controller kinds of the engine (the adaptive SMC, fz_law.h or written out; fz_feedback.h)
 CONTROLLERS = ("smc", "feedback")
 #: the C'x modes and their C switch (``FZ_CDOT``, fz_law.h)
 CDOT_MODES = {"none": "FZ_CDOT_NONE", "exact": "FZ_CDOT_EXACT", "robust": "FZ_CDOT_ROBUST"}
@@ -175,18 +176,52 @@ def switch_c(name: str) -> str:
     return f"#define FZ_SWITCH(s, w) ({expr})\n"
 
 
-def law_unit(spec: LoopSpec) -> str:
-    """The law's part of a unit, after ``fz_base.h``, the sizes, the status codes and the
-    ``fz_in`` typedef: the switching function, the sigmoid, the grades, the linear algebra and
-    ``fz_law`` (written out for small structures, ``fz_law.h`` otherwise; both compute the
-    same law, (21)-(22) with the C'x term of (24)-(25), or the state feedback, from the same
-    data). The engine, the exported controller and its FMU all use it."""
-    parts = [switch_c(spec.switching), sigmoid_c(), spec.grades, fixed_c("fz_linalg.h")]
-    if spec.controller == "smc" and spec.unrolled:
-        parts.append(unrolled_law_c(spec.n, spec.m, spec.r, spec.p, spec.cdot))
+#: the scalars of ``fz_in`` the adaptive SMC reads
+_SMC_SCALARS = ("gamma0", "gamma1", "epsilon", "boundary_layer", "deadzone", "leakage",
+                "rho_max", "umax")
+
+
+def law_fields(spec: LoopSpec) -> tuple[str, ...]:
+    """The fields of ``fz_in`` (of :data:`LAW_FIELDS`) the law of ``spec`` reads, in their
+    order: what an exported controller emits (nothing else: no K for an SMC, no Z without a
+    C'x term, no rule-pair products for the blended law). ``tests/test_embedded.py`` checks
+    the list against the preprocessed C."""
+    if spec.controller == "feedback":
+        used = {"K", "upar", "umax"}
     else:
-        parts.append(f"#define FZ_FEEDBACK {int(spec.controller == 'feedback')}\n"
-                     f"#define FZ_CDOT {CDOT_MODES[spec.cdot]}\n" + fixed_c("fz_law.h"))
+        if spec.unrolled:
+            arrays = set(unrolled_fields(spec.n, spec.m, spec.r, spec.p, spec.cdot))
+        else:
+            arrays = {"A", "B", "G", "W"} | ({"Z"} if spec.cdot != "none" else set())
+        used = arrays | {"upar", *_SMC_SCALARS}
+    return tuple(f for f in LAW_FIELDS if f in used)
+
+
+#: the engine's access to the law's data (an exported controller maps each field itself)
+DATA_ACCESS = "#define FZ_D(field) (D->field)\n"
+
+
+def law_unit(spec: LoopSpec) -> str:
+    """The law's part of a unit, after ``fz_base.h``, the sizes, the status codes, the
+    ``fz_in`` typedef and the data access ``FZ_D(field)`` (:data:`DATA_ACCESS` in the engine):
+    the switching function, the sigmoid (when a membership calls it), the grades, the linear
+    algebra (the looping law only; ``fz_rates.h`` with a C'x term) and ``fz_law`` (written out
+    for small structures, ``fz_law.h`` otherwise; both compute the same law, (21)-(22) with
+    the C'x term of (24)-(25), from the same data), or the state feedback
+    (``fz_feedback.h``). Only what the law calls is emitted. The engine, the exported
+    controller and its FMU all use it."""
+    parts = [sigmoid_c()] if "fz_sig(" in spec.grades else []
+    parts.append(spec.grades)
+    if spec.controller == "feedback":
+        parts.append(fixed_c("fz_feedback.h"))
+    elif spec.unrolled:
+        parts += [switch_c(spec.switching), unrolled_law_c(spec.n, spec.m, spec.r, spec.p,
+                                                            spec.cdot)]
+    else:
+        parts += [switch_c(spec.switching), fixed_c("fz_linalg.h")]
+        if spec.cdot != "none":
+            parts.append(fixed_c("fz_rates.h"))
+        parts.append(f"#define FZ_CDOT {CDOT_MODES[spec.cdot]}\n" + fixed_c("fz_law.h"))
     return "\n".join(parts)
 
 
@@ -198,7 +233,7 @@ def _preamble(spec: LoopSpec, what: str) -> list[str]:
 def render(spec: LoopSpec) -> str:
     """The whole C source of the closed loop ``spec``."""
     return "\n".join(_preamble(spec, "closed loop") + [
-        FZ_IN.typedef(), FZ_OUT.typedef(), law_unit(spec), spec.plant,
+        FZ_IN.typedef(), FZ_OUT.typedef(), DATA_ACCESS, law_unit(spec), spec.plant,
         fixed_c("fz_disturbance.h"), tableau_c(get_integrator(spec.integrator)),
         fixed_c("fz_loop.c")])
 

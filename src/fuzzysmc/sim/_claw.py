@@ -14,9 +14,15 @@ C B(h) = M^-1 sum_ij h_i h_j Y_i B_j and M(h) = sum_ij h_i h_j B_i^T G B_j.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
-__all__ = ["can_unroll", "uses_products", "law_products", "unrolled_law_c"]
+__all__ = ["can_unroll", "uses_products", "law_products", "unrolled_law_c",
+           "unrolled_fields", "UNROLLED_ARRAYS"]
+
+#: the arrays of ``fz_in`` a written-out law may read
+UNROLLED_ARRAYS = ("A", "B", "G", "W", "Z", "PC")
 
 
 def can_unroll(n: int, m: int, r: int, p: int) -> bool:
@@ -66,25 +72,32 @@ class _Lines:
 
 
 def _factor(e: _Lines, m: int, f: str) -> None:
-    """Factor the m x m matrix of locals ``{f}00..`` once (m = 1, 2); singular sets st = 3.
+    """Factor the m x m matrix of locals ``{f}00..`` once (m = 1, 2); singular sets
+    st = FZ_LAW_UNDEFINED.
 
     2 x 2: LU with partial pivoting, the same operations as the looping form's fz_lu. The
     pivots' reciprocals are formed once: every solve multiplies (a division costs several
-    multiplications, and the law solves up to n + 3 right-hand sides).
+    multiplications, and the law solves up to n + 3 right-hand sides). A division is never
+    done before its guard: a pivot that fails its test (zero, tiny or not a number) is
+    replaced by 1 in the division (the status is then FZ_LAW_UNDEFINED and the results are
+    not used), so an FPU that traps on a division by zero never traps here.
     """
     if m == 1:
-        e(f"if (!(fabs({f}00) > FZ_R(0.0))) st = FZ_LAW_UNDEFINED;")
-        e(f"const fz_real {f}inv = FZ_R(1.0) / {f}00;")  # one division, then products
+        e(f"const int {f}ok = fabs({f}00) > FZ_R(0.0);")
+        e(f"if (!{f}ok) st = FZ_LAW_UNDEFINED;")
+        e(f"const fz_real {f}inv = FZ_R(1.0) / ({f}ok ? {f}00 : FZ_R(1.0));")  # one division
         return
     e(f"const fz_real {f}sc = fmax(fmax(fabs({f}00), fabs({f}01)), fmax(fabs({f}10), fabs({f}11)));")
     e(f"const int {f}sw = fabs({f}10) > fabs({f}00);")
     e(f"const fz_real {f}a00 = {f}sw ? {f}10 : {f}00, {f}a01 = {f}sw ? {f}11 : {f}01;")
     e(f"const fz_real {f}a10 = {f}sw ? {f}00 : {f}10, {f}a11 = {f}sw ? {f}01 : {f}11;")
-    e(f"if (!(fabs({f}a00) > FZ_R(1e-14) * {f}sc) || {f}sc == FZ_R(0.0)) st = FZ_LAW_UNDEFINED;")
-    e(f"const fz_real {f}l = {f}a10 / {f}a00;")
+    e(f"const int {f}ok0 = fabs({f}a00) > FZ_R(1e-14) * {f}sc && {f}sc != FZ_R(0.0);")
+    e(f"const fz_real {f}p0 = {f}ok0 ? {f}a00 : FZ_R(1.0);")
+    e(f"const fz_real {f}l = {f}a10 / {f}p0;")
     e(f"const fz_real {f}u11 = {f}a11 - {f}l * {f}a01;")
-    e(f"if (!(fabs({f}u11) > FZ_R(1e-14) * {f}sc)) st = FZ_LAW_UNDEFINED;")
-    e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}a00, {f}i11 = FZ_R(1.0) / {f}u11;")
+    e(f"const int {f}ok1 = fabs({f}u11) > FZ_R(1e-14) * {f}sc;")
+    e(f"if (!{f}ok0 || !{f}ok1) st = FZ_LAW_UNDEFINED;")
+    e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}p0, {f}i11 = FZ_R(1.0) / ({f}ok1 ? {f}u11 : FZ_R(1.0));")
 
 
 def _solve(e: _Lines, m: int, f: str, rhs: list[str], out: list[str]) -> None:
@@ -108,7 +121,7 @@ def _gain(e: _Lines, n: int, m: int) -> None:
     else:
         e("const fz_real cbn = FZ_R(0.5) * (hypot(CB00 + CB11, CB10 - CB01)"
           " + hypot(CB00 - CB11, CB01 + CB10));")
-    e("fz_real phi = cbn * (rho[0] + rho[1] * xn) + D->epsilon;")
+    e("fz_real phi = cbn * (rho[0] + rho[1] * xn) + FZ_D(epsilon);")
 
 
 def _premise_rates(e: _Lines, n: int, r: int, p: int) -> None:
@@ -123,17 +136,18 @@ def _switch_and_adapt(e: _Lines, m: int) -> None:
     """u = -(C B)^-1 (v + phi sw(S)) with saturation, and the adaptive laws (22); the
     switching function is the unit's ``FZ_SWITCH`` (:func:`fuzzysmc.sim._cgen.switch_c`)."""
     for a in range(m):
-        e(f"v{a} += phi * FZ_SWITCH(S{a}, D->boundary_layer);")
+        e(f"v{a} += phi * FZ_SWITCH(S{a}, FZ_D(boundary_layer));")
     _factor(e, m, "CB")
     _solve(e, m, "CB", [f"v{a}" for a in range(m)], [f"zz{a}" for a in range(m)])
     e("*sat = 0;")
     for a in range(m):
-        e(f"{{ fz_real ua = -zz{a}; if (ua > D->umax || ua < -D->umax) {{ *sat = 1; "
-          f"ua = fmin(fmax(ua, -D->umax), D->umax); }} u[{a}] = ua; }}")
-    e("if (Sn > D->deadzone) { rhod[0] = D->gamma0 * Sn * cbn; rhod[1] = D->gamma1 * Sn * cbn * xn; }")
+        e(f"{{ fz_real ua = -zz{a}; if (ua > FZ_D(umax) || ua < -FZ_D(umax)) {{ *sat = 1; "
+          f"ua = fmin(fmax(ua, -FZ_D(umax)), FZ_D(umax)); }} u[{a}] = ua; }}")
+    e("if (Sn > FZ_D(deadzone)) { rhod[0] = FZ_D(gamma0) * Sn * cbn; "
+      "rhod[1] = FZ_D(gamma1) * Sn * cbn * xn; }")
     e("else { rhod[0] = FZ_R(0.0); rhod[1] = FZ_R(0.0); }")
-    e("for (int k = 0; k < 2; k++) { rhod[k] -= D->leakage * rho[k]; "
-      "if (rho[k] >= D->rho_max && rhod[k] > FZ_R(0.0)) rhod[k] = FZ_R(0.0); }")
+    e("for (int k = 0; k < 2; k++) { rhod[k] -= FZ_D(leakage) * rho[k]; "
+      "if (rho[k] >= FZ_D(rho_max) && rhod[k] > FZ_R(0.0)) rhod[k] = FZ_R(0.0); }")
     e("return st;")
 
 
@@ -255,11 +269,13 @@ def _blended(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
 
 
 def unrolled_law_c(n: int, m: int, r: int, p: int, cdot: str) -> str:
-    """C of ``fz_law`` written out (module docstring); same signature as the looping form."""
+    """C of ``fz_law`` written out (module docstring); same signature as the looping form.
+
+    The law's data are read as ``FZ_D(field)`` (``D->field`` in the engine, the design's
+    constants in an exported controller); a local pointer is declared only for the arrays the
+    written-out law reads.
+    """
     e = _Lines()
-    e("int st = fz_grades(x, D->upar, h, dh) ? FZ_OK : FZ_LAW_UNDEFINED;")
-    e("const fz_real *A = D->A, *B = D->B, *G = D->G, *W = D->W, *Z = D->Z, *PC = D->PC;")
-    e("(void)A; (void)B; (void)G; (void)W; (void)Z; (void)PC;")
     for i in range(r):
         e(f"const fz_real h{i} = h[{i}];")
     if uses_products(n, m, r, "smc", cdot):
@@ -267,10 +283,21 @@ def unrolled_law_c(n: int, m: int, r: int, p: int, cdot: str) -> str:
     else:
         _blended(e, n, m, r, p, cdot)
     _switch_and_adapt(e, m)
+    body = "\n".join(e.lines)
+    used = [k for k in UNROLLED_ARRAYS if re.search(rf"\b{k}\[", body)]
+    pointers = ("    const fz_real " + ", ".join(f"*{k} = FZ_D({k})" for k in used) + ";\n"
+                if used else "")
     head = ("/* Law (21) with adaptive laws (22) and the C'x term of (24)-(25), written out. */\n"
             "static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,\n"
             "                            const fz_real *restrict rho, fz_real *restrict u,\n"
             "                            fz_real *restrict rhod, fz_real *restrict S,\n"
             "                            fz_real *restrict h, fz_real *restrict dh,\n"
-            "                            int *restrict sat)\n{\n")
-    return head + "\n".join(e.lines) + "\n}\n"
+            "                            int *restrict sat)\n{\n"
+            "    int st = fz_grades(x, FZ_D(upar), h, dh) ? FZ_OK : FZ_LAW_UNDEFINED;\n")
+    return head + pointers + body + "\n}\n"
+
+
+def unrolled_fields(n: int, m: int, r: int, p: int, cdot: str) -> tuple[str, ...]:
+    """The arrays of ``fz_in`` the written-out law reads (besides ``upar`` and the scalars)."""
+    body = unrolled_law_c(n, m, r, p, cdot)
+    return tuple(k for k in UNROLLED_ARRAYS if re.search(rf"\b{k} = FZ_D\({k}\)", body))
