@@ -87,7 +87,7 @@ def test_every_target_is_listed_in_the_help_of_export(capsys):
     with pytest.raises(SystemExit) as stop:
         main(["export", str(PAPER_TOML), "--target", "zip", "--out", "o"])
     assert stop.value.code == 2
-    assert "'c', 'fmu', 'plant-fmu'" in capsys.readouterr().err
+    assert ", ".join(map(repr, TARGETS)) in capsys.readouterr().err
 
 
 def test_a_target_declares_its_files_and_checks_the_prefix():

@@ -777,13 +777,23 @@ def _cmd_export(args) -> int:
 
         plant = cfg.plant if cfg.plant is not None else TSPlant(cfg.model)
         with OutputFolder(args.out, "export", force=args.force, outputs=names) as folder:
-            target.write(folder.path, plant, prefix=prefix, x0=cfg.simulation.x0)
+            target.write(folder.path, plant, prefix=prefix, x0=cfg.simulation.x0,
+                         step=cfg.simulation.step, integrator=cfg.simulation.method)
         uncertified = ""
     else:
         uncertified = _export_controller(args, cfg, target, prefix, names)
     note = f" ({target.note})" if target.note else ""
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in names)}{note}{uncertified}")
     return 0
+
+
+def _file_id(path: str, sha256: str | None = None) -> str:
+    """A file as an exported header names it: its base name and the SHA-256 of its content,
+    never the path of the machine that exported it."""
+    from ._io import sha256_file
+
+    digest = sha256 or sha256_file(Path(path)) or "unknown"
+    return f"{Path(path).name} (SHA-256 {digest})"
 
 
 def _export_controller(args, cfg, target, prefix: str, names) -> str:
@@ -806,22 +816,30 @@ def _export_controller(args, cfg, target, prefix: str, names) -> str:
         spec = _controller_for(cfg, res, args.allow_uncertified)
         cert = res.certificate
         provenance = "\n".join([
-            f"fuzzysmc {__version__}; config {cfg.path}; design "
-            f"{args.design or '(designed at export)'}",
+            f"fuzzysmc {__version__}; config {_file_id(cfg.path, cfg.sha256)}; design "
+            f"{_file_id(args.design) if args.design else '(designed at export)'}",
             f"design: {res.method} surface, {res.relaxation} relaxation, solver {res.solver}, "
             f"verdict {res.verdict.upper()}, margin t* = {res.margin!r}",
             f"certificate: {cert.statement}" if res.certified and cert is not None else
             f"certificate: NONE, the design is {res.verdict}: {res.message}",
             f"controller: gamma0 {cfg.controller.gamma0!r}, gamma1 {cfg.controller.gamma1!r}, "
             f"epsilon {cfg.controller.epsilon!r}, period T = {period!r} s, {precision}"])
+        scenario = {}
+        if target.subject == "loop":  # the engine's scenario: plant, x0, step, disturbance
+            from .plants import TSPlant
+
+            sim = cfg.simulation
+            scenario = {"plant": cfg.plant if cfg.plant is not None else TSPlant(cfg.model),
+                        "x0": sim.x0, "step": sim.step, "horizon": sim.horizon,
+                        "integrator": sim.method, "disturbance": cfg.disturbance}
         try:
             target.write(folder.path, spec, prefix=prefix, period=period, precision=precision,
-                         provenance=provenance)
+                         provenance=provenance, **scenario)
         except InputError as exc:
-            if exc.name != "period" or args.period is not None:
+            keys = {"period": "controller.sample_period", "disturbance": "simulation.disturbance"}
+            if exc.name not in keys or (exc.name == "period" and args.period is not None):
                 raise
-            raise ConfigError(exc.detail, file=cfg.path,
-                              key="controller.sample_period") from None
+            raise ConfigError(exc.detail, file=cfg.path, key=keys[exc.name]) from None
     return "" if res.certified else " [UNCERTIFIED design]"
 
 

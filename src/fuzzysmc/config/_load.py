@@ -19,6 +19,7 @@ Numbers may be written as arithmetic strings (``"pi/3"``). Every error is a
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 import tomllib
 import unicodedata
@@ -173,6 +174,9 @@ class Config:
         The ``[guarantee]`` section: the certified sets' assumptions, the basin map's slice.
     report : ReportOptions
         The ``[report]`` section.
+    sha256 : str
+        SHA-256 of the bytes read by :func:`load_config` ("" for a config built from a
+        mapping): what an exported header names with the file's base name.
     """
 
     path: str
@@ -194,6 +198,7 @@ class Config:
     sweep: SweepSpec | None = None
     guarantee: GuaranteeOptions = field(default_factory=GuaranteeOptions)
     report: ReportOptions = field(default_factory=ReportOptions)
+    sha256: str = ""
 
     @property
     def holds_for(self) -> str:
@@ -243,9 +248,10 @@ def load_config(path: str | Path) -> Config:
     except ValueError as exc:  # an integer beyond Python's 4300-digit conversion limit
         raise ConfigError(f"not valid TOML ({excerpt(str(exc), 120)})", file=path) from None
     try:
-        return config_from_dict(raw, path=path)
+        cfg = config_from_dict(raw, path=path)
     except ConfigError as exc:
         raise exc.with_file(path) from None
+    return dataclasses.replace(cfg, sha256=hashlib.sha256(data).hexdigest())
 
 
 def config_from_dict(raw: dict, *, path: str = "<dict>") -> Config:

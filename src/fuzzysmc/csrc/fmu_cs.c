@@ -1,36 +1,39 @@
-/* fmu_cs.c: the co-simulation functions of the controller FMU (FMU_PERIOD, fmu_dostep). */
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                       const fmi2Integer o[], const fmi2Real v[])
-{ (void)c; (void)vr; (void)o; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                        const fmi2Integer o[], fmi2Real v[])
-{ (void)c; (void)vr; (void)o; (void)v; return n ? fmi2Error : fmi2OK; }
+/* fmu_cs.c: fmi2DoStep of a co-simulation FMU. The FMU steps with its own fixed step
+ * FMU_CS_STEP (s); a communication step must be a whole number of them, at most
+ * FMU_CS_MAX_STEPS, and the communication point must be the FMU's own time
+ * t0 + steps FMU_CS_STEP (to 1e-9 of the step: a master that lost or repeated a step is
+ * refused). fmu_dostep(m, k), defined by the FMU, does k steps and returns fmi2OK, or
+ * fmi2Discard with the FMU's state unchanged. */
+static fmi2Status fmu_dostep(fmu_inst *m, long k);
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
     fmu_inst *m = (fmu_inst *)c;
+    fmi2Status st = fmi2Error;
     (void)noSetPrior;
-    if (!(fabs(h - FMU_PERIOD) <= 1e-9 * FMU_PERIOD)) {
-        fmu_log(m, fmi2Error, "the communication step must be the controller's period");
-        return fmi2Error;
+    if (m != NULL && fmu_allowed(m, FMU_STEP, "fmi2DoStep")) {
+        const double whole = floor(h / FMU_CS_STEP + 0.5);
+        char msg[300];
+        if (!(h > 0.0 && whole >= 1.0 && whole <= (double)FMU_CS_MAX_STEPS &&
+              fabs(h - whole * FMU_CS_STEP) <= 1e-9 * h)) {
+            snprintf(msg, sizeof msg, "fmi2DoStep: communicationStepSize %.17g s must be %s of "
+                     "the FMU's step %.17g s", h,
+                     FMU_CS_MAX_STEPS == 1 ? "the period" : "a whole number", FMU_CS_STEP);
+            st = fmu_error(m, msg);
+        } else if (!(fabs(t - m->time) <= 1e-9 * (fabs(m->time) + h))) {
+            snprintf(msg, sizeof msg, "fmi2DoStep: currentCommunicationPoint %.17g s is not the "
+                     "FMU's time %.17g s (a step was lost or repeated)", t, m->time);
+            st = fmu_error(m, msg);
+        } else {
+            st = fmu_dostep(m, (long)whole);
+            if (st == fmi2OK) {
+                m->steps += (long)whole;
+                m->time = m->t0 + (double)m->steps * FMU_CS_STEP;
+            } else {
+                m->mode = FMU_STEP_FAILED;
+            }
+            m->dirty = 1;
+        }
     }
-    int st = fmu_dostep(m);
-    m->dirty = 1;
-    if (st != 0) {  /* the controller's state is kept: the step did not happen */
-        fmu_log(m, fmi2Discard, "the law is undefined or not finite at the inputs: step "
-                "discarded, the gains kept");
-        return fmi2Discard;
-    }
-    m->time = t + h;
-    return fmi2OK;
+    return st;
 }
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
-{ (void)c; (void)k; *v = fmi2OK; return fmi2OK; }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
-{ *v = ((fmu_inst *)c)->time; return k == fmi2LastSuccessfulTime ? fmi2OK : fmi2Discard; }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
-{ (void)c; (void)k; *v = fmi2False; return fmi2Discard; }
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v)
-{ (void)c; (void)k; (void)v; return fmi2Discard; }

@@ -31,8 +31,8 @@ if TYPE_CHECKING:
 __all__ = ["Target", "TARGETS", "get_target", "target_names", "SUBJECTS",
            "CONTROLLER_ARGUMENTS"]
 
-#: what a target exports: the designed controller or the plant
-SUBJECTS = ("controller", "plant")
+#: what a target exports: the designed controller, the plant, or the two in closed loop
+SUBJECTS = ("controller", "plant", "loop")
 #: the arguments of an export that belong to the controller: its design (``design``, a saved
 #: design, and ``allow_uncertified``), its sample ``period`` and the ``precision`` of its C
 CONTROLLER_ARGUMENTS = ("design", "period", "precision", "allow_uncertified")
@@ -54,10 +54,14 @@ class Target:
         What it writes, one line (the help of ``--target``, with the names of ``files``).
     source : str
         The standard the files follow, and where it is specified.
-    subject : {"controller", "plant"}
+    subject : {"controller", "plant", "loop"}
         What ``build`` exports: a :class:`~fuzzysmc.sim.ControllerSpec` (keywords ``period``,
-        ``precision``, ``provenance`` as :func:`~fuzzysmc.deploy.controller_c` takes them) or
-        a :class:`~fuzzysmc.plants.Plant` (keyword ``x0``, its initial state).
+        ``precision``, ``provenance`` as :func:`~fuzzysmc.deploy.controller_c` takes them;
+        ``"loop"``: also ``plant``, ``x0``, ``step``, ``horizon``, ``integrator`` and
+        ``disturbance``, the engine's scenario, as :func:`~fuzzysmc.deploy.closed_loop_fmu`
+        takes them) or
+        a :class:`~fuzzysmc.plants.Plant` (keywords ``x0``, its initial state, ``step`` and
+        ``integrator``, its co-simulation step and method).
     files : tuple of str
         The names of the files it writes, ``{prefix}`` standing for the C prefix.
     default_prefix : str
@@ -169,10 +173,26 @@ def _fmu(spec: ControllerSpec, *, prefix: str, period: float, precision: str = "
                                             input_names=inputs)}
 
 
-def _plant_fmu(plant: Plant, *, prefix: str, x0=None) -> dict[str, str | bytes]:
+def _plant_fmu(plant: Plant, *, prefix: str, x0=None, step: float = 1e-4,
+               integrator: str = "rk4") -> dict[str, str | bytes]:
     from . import plant_fmu
 
-    return {f"{prefix}.fmu": plant_fmu(plant, model_id=prefix, x0=x0)}
+    return {f"{prefix}.fmu": plant_fmu(plant, model_id=prefix, x0=x0, step=step,
+                                       integrator=integrator)}
+
+
+def _loop_fmu(spec: ControllerSpec, *, prefix: str, period: float, plant: Plant, x0, step: float,
+              horizon: float, integrator: str = "rk4", disturbance=None,
+              precision: str = "double", provenance: str = "") -> dict[str, str | bytes]:
+    from . import closed_loop_fmu
+
+    if precision != "double":
+        raise InputError("an FMU exchanges doubles: export it in double precision",
+                         name="precision")
+    return {f"{prefix}.fmu": closed_loop_fmu(spec, plant, period=period, step=step,
+                                             horizon=horizon, x0=x0, prefix=prefix,
+                                             integrator=integrator, disturbance=disturbance,
+                                             provenance=provenance)}
 
 
 def _doubles_only(target: Target, given: Mapping[str, object]) -> None:
@@ -196,10 +216,18 @@ TARGETS: dict[str, Target] = {t.name: t for t in (
            source="FMI 2.0 for co-simulation (Modelica Association, fmi-standard.org)",
            subject="controller", files=("{prefix}.fmu",), default_prefix="fuzzysmc_ctl",
            build=_fmu, refuse=_doubles_only),
-    Target("plant-fmu", doc="the plant as an FMI 2.0 model-exchange FMU",
-           source="FMI 2.0 for model exchange (Modelica Association, fmi-standard.org)",
+    Target("loop-fmu", doc="the controller and the plant in closed loop: both FMUs in FMPy's "
+           "container FMU, one co-simulation FMU that fmpy.simulate_fmu runs",
+           source="FMI 2.0 for co-simulation; FMPy's container FMU (fmpy.container_fmu)",
+           subject="loop", files=("{prefix}.fmu",), default_prefix="fuzzysmc_loop",
+           build=_loop_fmu, refuse=_doubles_only,
+           note="FMI 2.0 co-simulation: python -m fmpy simulate FILE --output-interval T"),
+    Target("plant-fmu", doc="the plant as an FMI 2.0 model-exchange and co-simulation FMU",
+           source="FMI 2.0 for model exchange and for co-simulation (Modelica Association, "
+           "fmi-standard.org)",
            subject="plant", files=("{prefix}.fmu",), default_prefix="fuzzysmc_plant",
-           build=_plant_fmu, refuse=_no_controller, note="FMI 2.0 model exchange"),
+           build=_plant_fmu, refuse=_no_controller,
+           note="FMI 2.0 model exchange and co-simulation"),
 )}
 
 

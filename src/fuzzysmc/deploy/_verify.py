@@ -98,7 +98,8 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
 
     hold, steps = _loop_counts(period, step, horizon)
     dist = disturbance or Disturbance()
-    md_c = _description(controller_fmu, "controller_fmu", "coSimulation")
+    md_c = _description(controller_fmu, "controller_fmu", "coSimulation",
+                        not_kind="modelExchange")
     md_p = _description(plant_fmu, "plant_fmu", "modelExchange")
     dirs = []
     try:
@@ -133,17 +134,21 @@ def _loop_counts(period: float, step: float, horizon: float) -> tuple[int, int]:
     return hold, round(horizon / step)
 
 
-def _description(path, name: str, kind: str):
-    """The modelDescription of the FMU at ``path``, which must provide ``kind``."""
+def _description(path, name: str, kind: str, *, not_kind: str = ""):
+    """The modelDescription of the FMU at ``path``, which must provide ``kind`` (and not
+    ``not_kind``: the plant FMU provides both interfaces, the controller only co-simulation)."""
     from fmpy import read_model_description
 
     try:
         md = read_model_description(str(path))
     except Exception as exc:  # FMPy raises several kinds for a file that is not an FMU
         raise InputError(f"not a readable FMU ({exc})", name=name, file=str(path)) from None
+    what = "co-simulation" if kind == "coSimulation" else "model-exchange"
     if getattr(md, kind) is None:
-        what = "co-simulation" if kind == "coSimulation" else "model-exchange"
         raise InputError(f"expected an FMI 2.0 {what} FMU", name=name, file=str(path))
+    if not_kind and getattr(md, not_kind) is not None:
+        raise InputError(f"expected the controller's FMI 2.0 {what} FMU, got one that is also "
+                         "model exchange (a plant FMU?)", name=name, file=str(path))
     return md
 
 
