@@ -48,10 +48,10 @@ SWITCHING: dict[str, Switching] = {
         "sgn(S), the paper's discontinuous switching"),
     "sat": Switching(
         "sat", lambda S, w: np.clip(np.asarray(S) / w, -1.0, 1.0),
-        "fmin(fmax(s / w, -FZ_R(1.0)), FZ_R(1.0))", "sat(S / boundary_layer), a linear boundary layer"),
+        "fz_fmin(fz_fmax(s / w, -FZ_R(1.0)), FZ_R(1.0))", "sat(S / boundary_layer), a linear boundary layer"),
     "tanh": Switching(
         "tanh", lambda S, w: np.tanh(np.asarray(S) / w),
-        "tanh(s / w)", "tanh(S / boundary_layer), a smooth boundary layer"),
+        "fz_tanh(s / w)", "tanh(S / boundary_layer), a smooth boundary layer"),
 }
 
 

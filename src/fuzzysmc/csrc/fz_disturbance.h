@@ -9,7 +9,7 @@ static FZ_INLINE void fz_disturbance(const fz_in *D, fz_real t, const fz_real *h
         const fz_real *row = D->dsin + 5 * q;
         const int rule = (int)row[1];
         const fz_real wgt = rule < 0 ? FZ_R(1.0) : h[rule];
-        d[(int)row[0]] += wgt * row[2] * sin(row[3] * t + row[4]);
+        d[(int)row[0]] += wgt * row[2] * fz_sin(row[3] * t + row[4]);
     }
     for (long q = 0; q < D->n_step; q++) {
         const fz_real *row = D->dstep + 3 * q;

@@ -17,7 +17,7 @@ static FZ_INLINE int fz_feedback(const fz_in *D, const fz_real *x, fz_real *u, f
         fz_real ua = -acc;
         if (ua > FZ_D(umax) || ua < -FZ_D(umax)) {
             *sat = 1;
-            ua = fmin(fmax(ua, -FZ_D(umax)), FZ_D(umax));
+            ua = fz_fmin(fz_fmax(ua, -FZ_D(umax)), FZ_D(umax));
         }
         u[a] = ua;
         S[a] = FZ_R(0.0);

@@ -62,7 +62,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
         Ax[a] = acc;
         xn2 += x[a] * x[a];
     }
-    const fz_real xn = sqrt(xn2);
+    const fz_real xn = fz_sqrt(xn2);
     fz_real Sn2 = FZ_R(0.0);
     for (int a = 0; a < FZ_NU; a++) {
         fz_real s_acc = FZ_R(0.0), v_acc = FZ_R(0.0);
@@ -79,7 +79,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
             CB[a * FZ_NU + b] = acc;
         }
     }
-    const fz_real Sn = sqrt(Sn2);
+    const fz_real Sn = fz_sqrt(Sn2);
     const fz_real cbn = fz_norm(CB);
     fz_real phi = cbn * (rho[0] + rho[1] * xn) + FZ_D(epsilon);   /* phi-hat of (22) */
 #if FZ_CDOT == FZ_CDOT_EXACT
@@ -123,7 +123,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
                 for (int a = 0; a < FZ_NU; a++) nn2 += q[a] * q[a];
             }
         }
-        phi += sqrt(nn2) * sqrt(hn2) * xn;
+        phi += fz_sqrt(nn2) * fz_sqrt(hn2) * xn;
     }
 #endif
     for (int a = 0; a < FZ_NU; a++) v[a] += phi * FZ_SWITCH(S[a], FZ_D(boundary_layer));
@@ -137,7 +137,7 @@ static FZ_INLINE int fz_law(const fz_in *restrict D, const fz_real *restrict x,
         fz_real ua = -z[a];
         if (ua > FZ_D(umax) || ua < -FZ_D(umax)) {
             *sat = 1;
-            ua = fmin(fmax(ua, -FZ_D(umax)), FZ_D(umax));
+            ua = fz_fmin(fz_fmax(ua, -FZ_D(umax)), FZ_D(umax));
         }
         u[a] = ua;
     }

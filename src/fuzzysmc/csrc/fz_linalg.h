@@ -10,12 +10,12 @@
 static inline int fz_lu(fz_real *M, int *piv)
 {
     fz_real sc = FZ_R(0.0);
-    for (int k = 0; k < FZ_NU * FZ_NU; k++) sc = fmax(sc, fabs(M[k]));
+    for (int k = 0; k < FZ_NU * FZ_NU; k++) sc = fz_fmax(sc, fz_fabs(M[k]));
     int ok = sc > FZ_R(0.0);
     for (int k = 0; k < FZ_NU; k++) {
         int best = k;
         for (int i = k + 1; i < FZ_NU; i++)
-            if (fabs(M[i * FZ_NU + k]) > fabs(M[best * FZ_NU + k])) best = i;
+            if (fz_fabs(M[i * FZ_NU + k]) > fz_fabs(M[best * FZ_NU + k])) best = i;
         piv[k] = best;
         if (best != k)
             for (int j = 0; j < FZ_NU; j++) {
@@ -23,7 +23,7 @@ static inline int fz_lu(fz_real *M, int *piv)
                 M[k * FZ_NU + j] = M[best * FZ_NU + j];
                 M[best * FZ_NU + j] = tmp;
             }
-        if (!(fabs(M[k * FZ_NU + k]) > FZ_R(1e-14) * sc)) {
+        if (!(fz_fabs(M[k * FZ_NU + k]) > FZ_R(1e-14) * sc)) {
             ok = 0;  /* the factors are not used: a unit pivot keeps every division defined */
             M[k * FZ_NU + k] = FZ_R(1.0);
         }
@@ -69,12 +69,12 @@ static inline void fz_blend(const fz_real *w, const fz_real *stack, int size, fz
 static inline fz_real fz_norm(const fz_real *M)
 {
 #if FZ_NU == 1
-    return fabs(M[0]);
+    return fz_fabs(M[0]);
 #elif FZ_NU == 2
-    return FZ_R(0.5) * (hypot(M[0] + M[3], M[2] - M[1]) + hypot(M[0] - M[3], M[1] + M[2]));
+    return FZ_R(0.5) * (fz_hypot(M[0] + M[3], M[2] - M[1]) + fz_hypot(M[0] - M[3], M[1] + M[2]));
 #else
     fz_real acc = FZ_R(0.0);
     for (int k = 0; k < FZ_NU * FZ_NU; k++) acc += M[k] * M[k];
-    return sqrt(acc);
+    return fz_sqrt(acc);
 #endif
 }

@@ -64,8 +64,8 @@ int fz_run(const fz_in *D, fz_out *O)
         fz_real xn2 = FZ_R(0.0), sabs = FZ_R(0.0);
         for (int a = 0; a < FZ_NX; a++) xn2 += x[a] * x[a];
         for (int a = 0; a < FZ_NU; a++) {
-            sabs = fmax(sabs, fabs(S[a]));
-            m_umax = fmax(m_umax, fabs(u[a]));
+            sabs = fz_fmax(sabs, fz_fabs(S[a]));
+            m_umax = fz_fmax(m_umax, fz_fabs(u[a]));
         }
         if (sabs > D->band) m_last_s = t;
         if (xn2 > settle2) m_last_x = t;
@@ -84,12 +84,12 @@ int fz_run(const fz_in *D, fz_out *O)
         }
         if (k == nsteps) break;
         for (int a = 0; a < FZ_NX; a++) {
-            m_iae += dt * fabs(x[a]);
+            m_iae += dt * fz_fabs(x[a]);
             m_ise += dt * x[a] * x[a];
         }
         for (int a = 0; a < FZ_NU; a++) {
             m_energy += dt * u[a] * u[a];
-            if (k > 0) m_tv += fabs(u[a] - u_prev[a]);
+            if (k > 0) m_tv += fz_fabs(u[a] - u_prev[a]);
             u_prev[a] = u[a];
         }
         for (int s = 0; s < FZ_RK_STAGES && status == FZ_OK; s++) {
@@ -136,7 +136,7 @@ int fz_run(const fz_in *D, fz_out *O)
             if (rho[q] > D->rho_max) rho[q] = D->rho_max;
         for (int a = 0; a < FZ_NX; a++) {
             if (!isfinite(x[a])) status = FZ_NOT_FINITE;
-            else if (fabs(x[a]) > D->divergence_bound && status == FZ_OK) status = FZ_BOUND_EXCEEDED;
+            else if (fz_fabs(x[a]) > D->divergence_bound && status == FZ_OK) status = FZ_BOUND_EXCEEDED;
         }
         if (status != FZ_OK) {
             t_event = t + dt;

@@ -5,10 +5,10 @@ static inline fz_real fz_sig(fz_real z, fz_real a, fz_real c)
     const fz_real arg = -a * (z - c);
     fz_real s;
     if (arg >= FZ_R(0.0)) {
-        const fz_real e = exp(-arg);
+        const fz_real e = fz_exp(-arg);
         s = e / (FZ_R(1.0) + e);
     } else {
-        s = FZ_R(1.0) / (FZ_R(1.0) + exp(arg));
+        s = FZ_R(1.0) / (FZ_R(1.0) + fz_exp(arg));
     }
     return s;
 }

@@ -326,7 +326,7 @@ KINDS: dict[str, MembershipKind] = {
         _two_sig_slope),
     "gaussmf": MembershipKind(
         "gaussmf", ("sigma", "c"), _gaussmf, _gaussmf_d,
-        "{ fz_real e = z - p[1]; g = exp(-(e * e) / (FZ_R(2.0) * p[0] * p[0]));"
+        "{ fz_real e = z - p[1]; g = fz_exp(-(e * e) / (FZ_R(2.0) * p[0] * p[0]));"
         " dg = -e / (p[0] * p[0]) * g; }", _gauss_check, "exp(-(z - c)^2 / (2 sigma^2))",
         _unimodal_bounds(_gaussmf, lambda sigma, c: c), _gauss_slope),
     "trimf": MembershipKind(

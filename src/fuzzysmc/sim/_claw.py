@@ -83,19 +83,20 @@ def _factor(e: _Lines, m: int, f: str) -> None:
     not used), so an FPU that traps on a division by zero never traps here.
     """
     if m == 1:
-        e(f"const int {f}ok = fabs({f}00) > FZ_R(0.0);")
+        e(f"const int {f}ok = fz_fabs({f}00) > FZ_R(0.0);")
         e(f"if (!{f}ok) st = FZ_LAW_UNDEFINED;")
         e(f"const fz_real {f}inv = FZ_R(1.0) / ({f}ok ? {f}00 : FZ_R(1.0));")  # one division
         return
-    e(f"const fz_real {f}sc = fmax(fmax(fabs({f}00), fabs({f}01)), fmax(fabs({f}10), fabs({f}11)));")
-    e(f"const int {f}sw = fabs({f}10) > fabs({f}00);")
+    e(f"const fz_real {f}sc = fz_fmax(fz_fmax(fz_fabs({f}00), fz_fabs({f}01)), "
+      f"fz_fmax(fz_fabs({f}10), fz_fabs({f}11)));")
+    e(f"const int {f}sw = fz_fabs({f}10) > fz_fabs({f}00);")
     e(f"const fz_real {f}a00 = {f}sw ? {f}10 : {f}00, {f}a01 = {f}sw ? {f}11 : {f}01;")
     e(f"const fz_real {f}a10 = {f}sw ? {f}00 : {f}10, {f}a11 = {f}sw ? {f}01 : {f}11;")
-    e(f"const int {f}ok0 = fabs({f}a00) > FZ_R(1e-14) * {f}sc && {f}sc != FZ_R(0.0);")
+    e(f"const int {f}ok0 = fz_fabs({f}a00) > FZ_R(1e-14) * {f}sc && {f}sc != FZ_R(0.0);")
     e(f"const fz_real {f}p0 = {f}ok0 ? {f}a00 : FZ_R(1.0);")
     e(f"const fz_real {f}l = {f}a10 / {f}p0;")
     e(f"const fz_real {f}u11 = {f}a11 - {f}l * {f}a01;")
-    e(f"const int {f}ok1 = fabs({f}u11) > FZ_R(1e-14) * {f}sc;")
+    e(f"const int {f}ok1 = fz_fabs({f}u11) > FZ_R(1e-14) * {f}sc;")
     e(f"if (!{f}ok0 || !{f}ok1) st = FZ_LAW_UNDEFINED;")
     e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}p0, {f}i11 = FZ_R(1.0) / ({f}ok1 ? {f}u11 : FZ_R(1.0));")
 
@@ -114,13 +115,13 @@ def _solve(e: _Lines, m: int, f: str, rhs: list[str], out: list[str]) -> None:
 
 def _gain(e: _Lines, n: int, m: int) -> None:
     """||x||, ||S||, ||C B|| (spectral; closed form for m = 2) and phi-hat of (22)."""
-    e(f"const fz_real xn = sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])});")
-    e(f"const fz_real Sn = sqrt({_sum([f'S{a} * S{a}' for a in range(m)])});")
+    e(f"const fz_real xn = fz_sqrt({_sum([f'x[{a}] * x[{a}]' for a in range(n)])});")
+    e(f"const fz_real Sn = fz_sqrt({_sum([f'S{a} * S{a}' for a in range(m)])});")
     if m == 1:
-        e("const fz_real cbn = fabs(CB00);")
+        e("const fz_real cbn = fz_fabs(CB00);")
     else:
-        e("const fz_real cbn = FZ_R(0.5) * (hypot(CB00 + CB11, CB10 - CB01)"
-          " + hypot(CB00 - CB11, CB01 + CB10));")
+        e("const fz_real cbn = FZ_R(0.5) * (fz_hypot(CB00 + CB11, CB10 - CB01)"
+          " + fz_hypot(CB00 - CB11, CB01 + CB10));")
     e("fz_real phi = cbn * (rho[0] + rho[1] * xn) + FZ_D(epsilon);")
 
 
@@ -142,7 +143,7 @@ def _switch_and_adapt(e: _Lines, m: int) -> None:
     e("*sat = 0;")
     for a in range(m):
         e(f"{{ fz_real ua = -zz{a}; if (ua > FZ_D(umax) || ua < -FZ_D(umax)) {{ *sat = 1; "
-          f"ua = fmin(fmax(ua, -FZ_D(umax)), FZ_D(umax)); }} u[{a}] = ua; }}")
+          f"ua = fz_fmin(fz_fmax(ua, -FZ_D(umax)), FZ_D(umax)); }} u[{a}] = ua; }}")
     e("if (Sn > FZ_D(deadzone)) { rhod[0] = FZ_D(gamma0) * Sn * cbn; "
       "rhod[1] = FZ_D(gamma1) * Sn * cbn * xn; }")
     e("else { rhod[0] = FZ_R(0.0); rhod[1] = FZ_R(0.0); }")
@@ -265,7 +266,7 @@ def _blended(e: _Lines, n: int, m: int, r: int, p: int, cdot: str) -> None:
                 _solve(e, m, "M", rhs, [f"T{i}_{b}_{a}" for a in range(m)])
                 for a in range(m):
                     e(f"nn2 += T{i}_{b}_{a} * T{i}_{b}_{a};")
-        e(f"phi += sqrt(nn2) * sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn;")
+        e(f"phi += fz_sqrt(nn2) * fz_sqrt({_sum([f'hd{i} * hd{i}' for i in range(r)])}) * xn;")
 
 
 def unrolled_law_c(n: int, m: int, r: int, p: int, cdot: str) -> str:
