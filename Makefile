@@ -3,8 +3,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed-stamp
+# the Cortex-M4F cross-compiler of tests/test_embedded.py (Debian packages; skipped, with a
+# message, on a machine without apt-get or root: the test then says it was skipped)
+CROSS_PACKAGES = gcc-arm-none-eabi libnewlib-arm-none-eabi
+CROSS_STAMP    = $(VENV)/.cross-stamp
 
-.PHONY: test reproduce lint bench docs clean
+.PHONY: test reproduce lint bench docs clean cross
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -12,7 +16,22 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev,docs,fmi,control,solvers,campaign]"
 	touch $(STAMP)
 
-test: $(STAMP)
+$(CROSS_STAMP): $(STAMP)
+	@if command -v arm-none-eabi-gcc >/dev/null 2>&1; then \
+		echo "cross: arm-none-eabi-gcc found"; \
+	elif command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+		echo "cross: installing $(CROSS_PACKAGES)"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			$(CROSS_PACKAGES)) >/dev/null 2>&1 \
+		|| echo "cross: apt-get could not install $(CROSS_PACKAGES): the Cortex-M4F test will be skipped"; \
+	else \
+		echo "cross: no apt-get or not root: $(CROSS_PACKAGES) not installed, the Cortex-M4F test will be skipped"; \
+	fi
+	touch $(CROSS_STAMP)
+
+cross: $(CROSS_STAMP)
+
+test: $(STAMP) $(CROSS_STAMP)
 	$(BIN)/python -m pytest -q -n 2   # two workers: the machines have 2 cores
 
 reproduce: $(STAMP)
@@ -28,6 +47,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_design.py
 	$(BIN)/python benchmarks/bench_sim.py
+	$(BIN)/python benchmarks/bench_embedded.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache docs/_build docs/_generated

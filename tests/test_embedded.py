@@ -556,6 +556,21 @@ def test_compiler_extensions_are_guarded(exports):
     assert "inline __attribute__" not in _preprocessed(exports["products-exact", "float"], "float")
 
 
+def test_registry_c_calls_the_maths_of_the_units_precision():
+    """The C of every membership kind and switching function calls fz_exp, fz_fmin, ...
+    (fz_base.h: expf, fminf, ... in a float build), never a double function directly: a
+    new entry written with exp() would promote a float build to double."""
+    from fuzzysmc.control._switching import SWITCHING
+    from fuzzysmc.fuzzy._membership import KINDS
+
+    bare = re.compile(r"(?<![\w.])(exp|sqrt|fabs|fmin|fmax|hypot|tanh|sin|cos|pow|log)"
+                      r"f?\s*\(")
+    for name, kind in KINDS.items():
+        assert not bare.search(kind.c_code), f"membership {name}: {kind.c_code}"
+    for name, sw in SWITCHING.items():
+        assert not bare.search(sw.c_expr), f"switching {name}: {sw.c_expr}"
+
+
 # -- item 3: the header -------------------------------------------------------------------------
 def test_the_header_documents_the_interface_without_machine_paths(tmp_path):
     """State order with names and units, inputs with units and limit, the period, every
