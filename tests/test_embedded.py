@@ -545,6 +545,18 @@ def test_one_exit_per_function_and_nothing_the_design_does_not_use(exports, law_
         assert "fz_law(&s->par" in step and not re.search(r"\bfz_in\s+\w+\s*=", step)
 
 
+def test_a_state_feedback_is_not_exported(paper):
+    """Only the adaptive SMC is exported (a feedback law has no adaptive gains for the public
+    state to carry); the refusal names the argument."""
+    from fuzzysmc.sim import feedback_controller
+
+    cfg, _ = paper
+    fb = feedback_controller(cfg.model, np.ones((cfg.model.r, cfg.model.m, cfg.model.n)))
+    with pytest.raises(InputError, match="only the adaptive SMC is exported") as err:
+        controller_c(fb, period=PERIOD)
+    assert err.value.name == "spec"
+
+
 def test_compiler_extensions_are_guarded(exports):
     """The only extension, GNU always_inline, is behind #if defined(__GNUC__): a compiler that
     is not GNU-compatible sees plain C99 inline (the unit preprocessed without __GNUC__)."""
