@@ -1,7 +1,18 @@
 """Simulation layer: the compiled closed-loop engine, its NumPy reference, results, metrics."""
 
 from ._cbuild import COMPILER_FLAGS, NoCompilerError, cffi_for, find_compiler, load_library, require_compiler
-from ._cgen import FZ_IN, LAW_FIELDS, STEPPER_CDEF, STEPPER_IN, LoopSpec, law_unit, sizes_c, stepper_source
+from ._cgen import (
+    DATA_ACCESS,
+    FZ_IN,
+    LAW_FIELDS,
+    STEPPER_CDEF,
+    STEPPER_IN,
+    LoopSpec,
+    law_fields,
+    law_unit,
+    sizes_c,
+    stepper_source,
+)
 from ._disturbance import PRESETS, Disturbance, DisturbanceData, preset_disturbance, preset_sinusoids
 from ._engine import (
     ControllerSpec,
@@ -13,7 +24,7 @@ from ._engine import (
     simulate,
     smc_controller,
 )
-from ._integrators import INTEGRATORS, ButcherTableau, get_integrator
+from ._integrators import INTEGRATORS, ButcherTableau, get_integrator, tableau_c
 from ._metrics import METRIC_KEYS
 from ._options import SimulationOptions, check_memory, steps_per_period
 from ._result import TRAJECTORY_FILES, SimulationResult
@@ -45,6 +56,8 @@ __all__ = [
     "FZ_IN",
     "LAW_FIELDS",
     "law_unit",
+    "law_fields",
+    "DATA_ACCESS",
     "sizes_c",
     "law_data",
     "loop_spec",
@@ -59,4 +72,5 @@ __all__ = [
     "stepper_source",
     "DisturbanceData",
     "steps_per_period",
+    "tableau_c",
 ]
