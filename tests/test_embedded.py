@@ -573,7 +573,7 @@ def test_registry_c_calls_the_maths_of_the_units_precision():
     (fz_base.h: expf, fminf, ... in a float build), never a double function directly: a
     new entry written with exp() would promote a float build to double."""
     from fuzzysmc.control._switching import SWITCHING
-    from fuzzysmc.fuzzy._membership import KINDS
+    from fuzzysmc.fuzzy._membership import MEMBERSHIP_KINDS as KINDS
 
     bare = re.compile(r"(?<![\w.])(exp|sqrt|fabs|fmin|fmax|hypot|tanh|sin|cos|pow|log)"
                       r"f?\s*\(")

@@ -183,3 +183,11 @@ def test_mutated_plans(tmp_path_factory, data, value, how):
             assert changed
             return
         assert not changed
+
+
+def test_a_finished_chunk_given_as_a_bare_hash_is_refused():
+    """Found by test_mutated_manifests: ``"chunks": {"0": "<sha>"}`` (the pending table's
+    shape) passed the check and failed later with a TypeError."""
+    doc = {**MANIFEST, "chunks": {"0": "a" * 64}}
+    with pytest.raises(InputError, match=r"manifest.json.*chunks\.0"):
+        check_manifest(doc, HEADER, "manifest.json")

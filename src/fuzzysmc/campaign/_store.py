@@ -78,8 +78,9 @@ def check_manifest(manifest, header: dict, path: Path) -> dict:
         if not isinstance(table, dict):
             raise bad(entry, f"expected a JSON object, got {type(table).__name__}")
         for k, v in table.items():
-            sha = v.get("sha256") if entry == "chunks" and isinstance(v, dict) else v
-            rows = v.get("rows") if entry == "chunks" and isinstance(v, dict) else 0
+            finished = entry == "chunks"  # {"rows": int, "sha256": hex}; pending: hex
+            sha = v.get("sha256") if finished and isinstance(v, dict) else None if finished else v
+            rows = v.get("rows") if finished and isinstance(v, dict) else 0
             if not (k.isascii() and k.isdigit() and int(k) < header["n_chunks"]
                     and isinstance(sha, str)
                     and _SHA.fullmatch(sha) and isinstance(rows, int)):
