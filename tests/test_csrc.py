@@ -231,3 +231,17 @@ def test_real_literals():
     with pytest.raises(ValueError):
         real_literal(float("nan"))
     assert float(real_literal(1 / 3)[5:-1]) == 1 / 3  # 17 significant digits: exact
+
+
+def test_only_the_engine_divides_by_an_unguarded_divisor():
+    """FZ_DIVISOR keeps an exported controller from ever dividing by zero (the FPU-trap case);
+    the engine, in the host's default floating-point environment, divides by the divisor
+    itself (the results where the guard fails are discarded either way)."""
+    from fuzzysmc.sim._cgen import law_unit
+
+    spec = LoopSpec(n=2, m=1, r=2, p=1, controller="smc", cdot="none", switching="sign",
+                    grades="", plant="")
+    assert render(spec).startswith("#define FZ_UNGUARDED_DIVISORS")
+    assert "FZ_UNGUARDED_DIVISORS" not in law_unit(spec)  # the export's part of the C
+    base = fixed_c("fz_base.h")
+    assert "#define FZ_DIVISOR(ok, d) ((ok) ? (d) : FZ_R(1.0))" in base

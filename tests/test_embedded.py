@@ -465,7 +465,7 @@ def test_the_export_builds_clean_with_strict_warnings_in_every_law_form(exports,
 #: test fails, the pivots of fz_lu (replaced by 1 when too small), 1 + e >= 1 in the sigmoid,
 #: a Gaussian's sigma (checked nonzero when the config is read), a ramp's width behind its
 #: b > a test, a literal constant (the boundary layer, checked below)
-_GUARDED = re.compile(r"/ (\(\w+ \? \w+ : 1\.0f?\)|\w+p0\b|(M|LU)\[k \* \d+ \+ k\]"
+_GUARDED = re.compile(r"/ (\(\(?\w+\)? \? \(?\w+\)? : 1\.0f?\)|\w+p0\b|(M|LU)\[k \* \d+ \+ k\]"
                       r"|\(1\.0f? \+ (e|expf?\(arg\))\)|\((2\.0f? \* )?p\[0\] \* p\[0\]\)"
                       r"|\((b - a|d - c)\)|\((?P<literal>[\d.e+-]+)f?\))")
 

@@ -60,6 +60,18 @@ typedef double fz_real;
 #define FZ_INLINE inline
 #endif
 
+/* The divisor d of a division after its guard ok: d where ok holds, else 1, so that no
+   division by zero happens, even where the result is discarded (the law's status is then
+   FZ_LAW_UNDEFINED): an FPU that traps on it never traps. The engine runs in the host's
+   default floating-point environment, where x / 0 is inf and the status already flags it; it
+   defines FZ_UNGUARDED_DIVISORS and divides by d itself (one select less on the law's
+   critical path, the same results wherever they are used). */
+#if defined(FZ_UNGUARDED_DIVISORS)
+#define FZ_DIVISOR(ok, d) (d)
+#else
+#define FZ_DIVISOR(ok, d) ((ok) ? (d) : FZ_R(1.0))
+#endif
+
 /* 1 when v is finite (neither infinite nor NaN), from its bits: see the comment above */
 static inline int fz_finite(fz_real v)
 {

@@ -64,7 +64,7 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
     # the sum is tested before it divides: all weights zero (outside the model's region) or
     # not a number gives 0, and the division is by 1 then (no trap on a zero divisor)
     lines.append("    const int ok = tot > FZ_R(0.0);")
-    lines.append("    const fz_real inv = FZ_R(1.0) / (ok ? tot : FZ_R(1.0));")
+    lines.append("    const fz_real inv = FZ_R(1.0) / FZ_DIVISOR(ok, tot);")
     for i in range(r):
         lines.append(f"    h[{i}] = w{i} * inv;")
     for j in range(p):

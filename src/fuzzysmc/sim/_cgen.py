@@ -229,9 +229,14 @@ def _preamble(spec: LoopSpec, what: str) -> list[str]:
             fixed_c("fz_base.h"), sizes_c(spec.n, spec.m, spec.r, spec.p), status_defines()]
 
 
+#: the engine divides by a guarded divisor itself (``FZ_DIVISOR``, fz_base.h): it runs in the
+#: host's default floating-point environment, where x / 0 does not trap
+ENGINE_DIVISION = "#define FZ_UNGUARDED_DIVISORS"
+
+
 def render(spec: LoopSpec) -> str:
     """The whole C source of the closed loop ``spec``."""
-    return "\n".join(_preamble(spec, "closed loop") + [
+    return "\n".join([ENGINE_DIVISION] + _preamble(spec, "closed loop") + [
         FZ_IN.typedef(), FZ_OUT.typedef(), DATA_ACCESS, law_unit(spec), spec.plant,
         fixed_c("fz_disturbance.h"), tableau_c(get_integrator(spec.integrator)),
         fixed_c("fz_loop.c")])

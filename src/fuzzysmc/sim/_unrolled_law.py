@@ -79,13 +79,14 @@ def _factor(e: _Lines, m: int, f: str) -> None:
     pivots' reciprocals are formed once: every solve multiplies (a division costs several
     multiplications, and the law solves up to n + 3 right-hand sides). A division is never
     done before its guard: a pivot that fails its test (zero, tiny or not a number) is
-    replaced by 1 in the division (the status is then FZ_LAW_UNDEFINED and the results are
-    not used), so an FPU that traps on a division by zero never traps here.
+    replaced by 1 in the division (``FZ_DIVISOR``, fz_base.h; the status is then
+    FZ_LAW_UNDEFINED and the results are not used), so an FPU that traps on a division by
+    zero never traps here (the engine divides by the pivot itself: FZ_UNGUARDED_DIVISORS).
     """
     if m == 1:
         e(f"const int {f}ok = fz_fabs({f}00) > FZ_R(0.0);")
         e(f"if (!{f}ok) st = FZ_LAW_UNDEFINED;")
-        e(f"const fz_real {f}inv = FZ_R(1.0) / ({f}ok ? {f}00 : FZ_R(1.0));")  # one division
+        e(f"const fz_real {f}inv = FZ_R(1.0) / FZ_DIVISOR({f}ok, {f}00);")  # one division
         return
     e(f"const fz_real {f}sc = fz_fmax(fz_fmax(fz_fabs({f}00), fz_fabs({f}01)), "
       f"fz_fmax(fz_fabs({f}10), fz_fabs({f}11)));")
@@ -93,12 +94,13 @@ def _factor(e: _Lines, m: int, f: str) -> None:
     e(f"const fz_real {f}a00 = {f}sw ? {f}10 : {f}00, {f}a01 = {f}sw ? {f}11 : {f}01;")
     e(f"const fz_real {f}a10 = {f}sw ? {f}00 : {f}10, {f}a11 = {f}sw ? {f}01 : {f}11;")
     e(f"const int {f}ok0 = fz_fabs({f}a00) > FZ_R(1e-14) * {f}sc && {f}sc != FZ_R(0.0);")
-    e(f"const fz_real {f}p0 = {f}ok0 ? {f}a00 : FZ_R(1.0);")
+    e(f"const fz_real {f}p0 = FZ_DIVISOR({f}ok0, {f}a00);")
     e(f"const fz_real {f}l = {f}a10 / {f}p0;")
     e(f"const fz_real {f}u11 = {f}a11 - {f}l * {f}a01;")
     e(f"const int {f}ok1 = fz_fabs({f}u11) > FZ_R(1e-14) * {f}sc;")
     e(f"if (!{f}ok0 || !{f}ok1) st = FZ_LAW_UNDEFINED;")
-    e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}p0, {f}i11 = FZ_R(1.0) / ({f}ok1 ? {f}u11 : FZ_R(1.0));")
+    e(f"const fz_real {f}i00 = FZ_R(1.0) / {f}p0, "
+      f"{f}i11 = FZ_R(1.0) / FZ_DIVISOR({f}ok1, {f}u11);")
 
 
 def _solve(e: _Lines, m: int, f: str, rhs: list[str], out: list[str]) -> None:
