@@ -397,6 +397,28 @@ def test_the_checks_accept_what_the_printers_write():
         assert np.array_equal(np.array(fn(0.3, -0.7)), np.array(portable_fn(0.3, -0.7)))
     mapping = {x: "x[0]", y: "x[1]"}
     for e in exprs:
-        _cache.check_c_expression(c_expr(e, mapping), frozenset({"x"}))
+        _cache.check_c_expression(c_expr(e, mapping), {"x": 2})
     _cache.check_c_statements(c_lines(["out[0]", "out[1]"], exprs[:2], mapping),
-                              frozenset({"x"}), frozenset(), 2)
+                              {"x": 2}, frozenset(), 2)
+
+
+@pytest.mark.parametrize("text", [
+    "x[1] /??/\n* x[0] */ + x[2]",   # a trigraph comment: ??/ is a backslash under -std=c99
+    "x[0] ??/\n/ x[1]",              # a line splice
+    "x[1] - t++",                    # ++ is one C token, not two additions
+    "x[0] --x[1]",
+    "x[1000000] + x[0]",             # outside the array
+    "p[3] * x[0]",                   # p holds 3 parameters: p[0] .. p[2]
+    "x[0] <: 1 :>",                  # digraphs
+    "x[0] << 2",
+])
+def test_c_that_passes_a_character_tokenizer_but_not_c_is_refused(text):
+    """Review of the symbolic cache: C text that a single-character tokenizer accepts while C
+    reads it otherwise (trigraphs, splices, maximal munch) or that reads outside an array."""
+    with pytest.raises(_cache.EntryError):
+        _cache.check_c_expression(text, {"x": 3, "u": 1, "d": 1, "p": 3}, frozenset({"t"}))
+
+
+def test_the_printers_c_passes_the_check():
+    _cache.check_c_expression("-x[1] + 2.5*sin(x[0])*x[2]/(1.0 + pow(x[1], 3)) - t",
+                              {"x": 3}, frozenset({"t"}))

@@ -92,6 +92,13 @@ _UNARYOPS = (ast.USub, ast.UAdd)
 _C_FUNCTIONS = frozenset({"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
                           "tanh", "asinh", "acosh", "atanh", "exp", "expm1", "log", "log1p",
                           "log2", "log10", "sqrt", "cbrt", "fabs", "pow", "hypot"})
+#: the characters a cached C expression may hold (no backslash: no line splicing; no quote,
+#: brace, semicolon, hash or percent sign)
+_C_CHARS = re.compile(r"[A-Za-z0-9_ \t\n.+\-*/()?:<>!=&|,\[\]]*", re.A)
+#: comments, trigraphs (``??/`` is a backslash under -std=c99), digraphs and the operators a
+#: tokenizer of single characters would split (``++``, ``--``, ``->``, ``<<``, ``>>``): C
+#: reads the longest token, so each is refused in the text itself
+_C_UNSAFE = re.compile(r"/\*|//|\?\?|<:|:>|<%|%>|%:|\+\+|--|->|<<|>>")
 _C_TOKEN = re.compile(r"""\s*(?:
     (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
   | (?P<ref>[A-Za-z_]\w*)\s*\[\s*(?P<index>\d+)\s*\]
@@ -259,14 +266,15 @@ def store(kind: str, key: str, data: dict) -> None:
 
 
 # -- C ------------------------------------------------------------------------------------
-def check_c_expression(text: str, arrays: frozenset, names: frozenset = frozenset(),
+def check_c_expression(text: str, arrays: dict, names: frozenset = frozenset(),
                        temporaries: bool = False) -> None:
     """EntryError unless ``text`` is a C expression of numbers, the operators of the C99
     printer (arithmetic, comparisons, ``?:``, ``&&``, ``||``, ``!``), calls of :data:`<math.h>
-    functions <_C_FUNCTIONS>`, elements ``a[k]`` of the ``arrays``, the scalar ``names`` and
-    (with ``temporaries``) the printer's ``fz_t<k>``: no statement, comment, string, macro or
-    other identifier can reach the generated code from a cache entry."""
-    if not isinstance(text, str) or "/*" in text or "//" in text:
+    functions <_C_FUNCTIONS>`, elements ``a[k]`` of the ``arrays`` {name: size} with
+    0 <= k < size, the scalar ``names`` and (with ``temporaries``) the printer's ``fz_t<k>``:
+    no statement, comment, string, macro, trigraph, line splice, other identifier or element
+    outside its array can reach the generated code from a cache entry."""
+    if not isinstance(text, str) or not _C_CHARS.fullmatch(text) or _C_UNSAFE.search(text):
         raise EntryError("not a C expression")
     pos, end = 0, len(text.rstrip())
     while pos < end:
@@ -276,6 +284,9 @@ def check_c_expression(text: str, arrays: frozenset, names: frozenset = frozense
         pos = tok.end()
         if tok["ref"] is not None and tok["ref"] not in arrays:
             raise EntryError(f"unknown array {tok['ref']!r}")
+        if tok["ref"] is not None and not int(tok["index"]) < arrays[tok["ref"]]:
+            raise EntryError(f"{tok['ref']}[{tok['index']}] is outside the array (size "
+                             f"{arrays[tok['ref']]})")
         name = tok["name"]
         if name is not None and name not in names and name not in _C_FUNCTIONS and not (
                 temporaries and re.fullmatch(r"fz_t\d+", name)):
@@ -286,7 +297,7 @@ _C_STATEMENT = re.compile(r"    (?:const double (?P<tmp>fz_t\d+)|out\[(?P<out>\d
                           r"(?P<expr>.*);", re.S | re.A)
 
 
-def check_c_statements(lines, arrays: frozenset, names: frozenset, outputs: int) -> None:
+def check_c_statements(lines, arrays: dict, names: frozenset, outputs: int) -> None:
     """EntryError unless ``lines`` are the statements :func:`fuzzysmc._ccode.c_lines` writes
     (``const double fz_t<k> = EXPR;`` then ``out[i] = EXPR;`` for every output in order), each
     EXPR checked by :func:`check_c_expression`."""

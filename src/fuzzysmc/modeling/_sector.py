@@ -303,7 +303,7 @@ def _derive(plant: Plant, region: dict, *, max_premises: int | None, fix_below: 
             "candidates": len(candidates), "evaluate": source, "code": list(code)}
     try:  # what the loader refuses is not stored
         for text in code:
-            _cache.check_c_expression(text, frozenset({"x"}))
+            _cache.check_c_expression(text, {"x": plant.n})
     except _cache.EntryError as exc:
         _cache.log.debug("not caching the sector model: %s", exc)
         return sm, None
@@ -350,7 +350,7 @@ def _sector_from_data(plant: Plant, box: dict, data: dict) -> SectorModel:
     if len(code) != len(kept):
         raise _cache.EntryError("one C expression per premise expected")
     for text in code:
-        _cache.check_c_expression(text, frozenset({"x"}))
+        _cache.check_c_expression(text, {"x": plant.n})
     fn = _cache.numpy_function(data["evaluate"], n) if kept else None
     check_d = data["check"]
     if not isinstance(check_d, dict) or set(check_d) != {

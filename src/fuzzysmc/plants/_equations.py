@@ -191,7 +191,7 @@ class EquationPlant(Plant):
         data = _cache.load(f"plant-{name}", key)
         if data is not None:
             try:
-                value = _restore(name, data, nargs, self.n)
+                value = _restore(name, data, nargs, self.n, self._c_arrays())
             except (_cache.EntryError, KeyError, TypeError, ValueError) as exc:
                 _cache.log.info("the cached plant-%s entry is not usable (%s): deriving it "
                                 "again", name, exc)
@@ -201,12 +201,16 @@ class EquationPlant(Plant):
                 _cache.store(f"plant-{name}", key, data)
         return self._shared.setdefault(name, value)
 
+    def _c_arrays(self) -> dict:
+        """The arrays the plant's C reads and their sizes (x, u, d and the parameters p)."""
+        return {"x": self.n, "u": self.m, "d": self.m, "p": len(self.spec["params"])}
+
     def _derive(self, name: str, nargs: tuple) -> tuple[Any, dict | None]:
         """(product, its cache entry or None when it is not cacheable), derived with sympy."""
         if name == "c":
             lines = self._make_c_lines()
             try:
-                _cache.check_c_statements(lines, _C_ARRAYS, _C_NAMES, self.n)
+                _cache.check_c_statements(lines, self._c_arrays(), _C_NAMES, self.n)
             except _cache.EntryError as exc:  # the check is the loader's: store what it loads
                 _cache.log.debug("not caching the plant's C: %s", exc)
                 return _c_source(lines), None
@@ -462,7 +466,6 @@ class EquationPlant(Plant):
 
 
 #: what the plant's C statements may name: the arrays x, u, d, p and the time t
-_C_ARRAYS = frozenset({"x", "u", "d", "p"})
 _C_NAMES = frozenset({"t"})
 
 
@@ -474,12 +477,12 @@ def _c_source(lines: list[str]) -> str:
             + "\n".join(lines) + "\n}\n")
 
 
-def _restore(name: str, data: dict, nargs: tuple, outputs: int):
+def _restore(name: str, data: dict, nargs: tuple, outputs: int, arrays: dict):
     """Product ``name`` from its cache entry (:func:`_cache.load` checked the bytes; this
     checks the content). Raises EntryError, KeyError, TypeError or ValueError."""
     if name == "c":
         lines = data["lines"]
-        _cache.check_c_statements(lines, _C_ARRAYS, _C_NAMES, outputs)
+        _cache.check_c_statements(lines, arrays, _C_NAMES, outputs)
         return _c_source(lines)
     if name == "sdc" and "error" in data:
         if not isinstance(data["error"], str):
