@@ -422,3 +422,13 @@ def test_c_that_passes_a_character_tokenizer_but_not_c_is_refused(text):
 def test_the_printers_c_passes_the_check():
     _cache.check_c_expression("-x[1] + 2.5*sin(x[0])*x[2]/(1.0 + pow(x[1], 3)) - t",
                               {"x": 3}, frozenset({"t"}))
+
+
+@pytest.mark.parametrize("body", ["sin(a0, out=a0)", "[0] * 10**12", "9**9**9**9 + a0",
+                                  "a0 * (2**64)**(2**64)"])
+def test_an_evaluator_that_mutates_or_hangs_is_refused(body):
+    """Review: keywords other than select's default (out= writes the caller's array), list
+    repetition and powers of constants alone are refused before anything is compiled."""
+    source = f"def _lambdifygenerated(a0):\n    return {body}\n"
+    with pytest.raises(_cache.EntryError):
+        _cache.numpy_function(source, 1)

@@ -353,13 +353,20 @@ def _checked_tree(source: str, nargs: int) -> tuple[ast.Module, tuple[str, ...]]
     allowed = set(args)
     for node in ast.walk(fdef.body[0].value):
         if isinstance(node, ast.BinOp):
-            ok = isinstance(node.op, _BINOPS)
+            # no list repetition ([0] * 10**12) and no arithmetic on constants alone
+            # (9**9**9**9): the printer folds constants, a forged entry could hang the load
+            ok = isinstance(node.op, _BINOPS) and not any(
+                isinstance(side, ast.List | ast.Tuple) for side in (node.left, node.right)) \
+                and not (isinstance(node.left, ast.Constant | ast.BinOp | ast.UnaryOp)
+                         and isinstance(node.right, ast.Constant)
+                         and isinstance(node.op, ast.Pow | ast.Mult)
+                         and _constant_only(node))
         elif isinstance(node, ast.UnaryOp):
             ok = isinstance(node.op, _UNARYOPS)
         elif isinstance(node, ast.Call):
             ok = isinstance(node.func, ast.Name) and node.func.id in names \
                 and node.func.id not in allowed and callable(names[node.func.id]) \
-                and all(k.arg is not None for k in node.keywords)
+                and all(k.arg == "default" for k in node.keywords)  # select's; never out=
         elif isinstance(node, ast.Name):
             ok = isinstance(node.ctx, ast.Load) and (node.id in allowed or node.id in names)
         elif isinstance(node, ast.Constant):
@@ -371,6 +378,11 @@ def _checked_tree(source: str, nargs: int) -> tuple[ast.Module, tuple[str, ...]]
         if not ok:
             raise EntryError(f"{type(node).__name__} is not allowed in a cached evaluator")
     return tree, args
+
+
+def _constant_only(node: ast.AST) -> bool:
+    """Whether ``node`` holds no name (an expression of constants)."""
+    return not any(isinstance(n, ast.Name) for n in ast.walk(node))
 
 
 def _used_names(tree: ast.Module, args: tuple[str, ...]) -> set[str]:
