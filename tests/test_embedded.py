@@ -700,3 +700,58 @@ def test_fast_math_builds_still_detect_faults(exports, tmp_path, precision, flag
     assert proc.returncode == 0, proc.stderr
     run = _run([exe])
     assert run.returncode == 0, f"{run.stdout.strip()} fault(s) missed under {' '.join(flags)}"
+
+
+def test_review_fixes_of_the_plant_and_controller_fmus(tmp_path):
+    """Found in review: the plant FMU's der(x) used the default parameters until the end of
+    initialisation; its InitialUnknowns were not ordered by index and der(x) claimed to depend
+    on the states only; fmi2GetStatus put the instance in the error state (it has no
+    asynchronous step to report: fmi2Discard); ``export --target fmu`` wrote no units."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+    from ctypes import POINTER, byref, c_int, c_void_p
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    from fuzzysmc import load_config
+    from fuzzysmc.cli import main
+    from fuzzysmc.deploy import plant_fmu
+
+    cfg = load_config(ROOT / "examples" / "paper.toml")
+    path = tmp_path / "p.fmu"
+    path.write_bytes(plant_fmu(cfg.plant, model_id="p", x0=cfg.simulation.x0))
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    initial = [int(u.get("index")) for u in root.find("ModelStructure/InitialUnknowns")]
+    assert initial == sorted(initial)
+    der = {u.get("index"): u.get("dependencies")
+           for u in root.find("ModelStructure/InitialUnknowns")}
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    first_der = str(vr[f"der({cfg.plant.state_names[0]})"] + 1)
+    assert der[first_der] is None  # every known: states, inputs and parameters
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)), instanceName="p",
+                    modelIdentifier=md.modelExchange.modelIdentifier)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    name = cfg.plant.param_names()[0]
+    nominal = fmu.getReal([vr[f"der({s})"] for s in cfg.plant.state_names])
+    fmu.setReal([vr[name]], [10.0 * float(cfg.plant.param_vector()[0])])
+    during = fmu.getReal([vr[f"der({s})"] for s in cfg.plant.state_names])
+    fmu.exitInitializationMode()
+    after = fmu.getReal([vr[f"der({s})"] for s in cfg.plant.state_names])
+    assert during == after and during != nominal
+    get_status = fmu.dll.fmi2GetStatus
+    get_status.argtypes, get_status.restype = [c_void_p, c_int, POINTER(c_int)], c_int
+    status = c_int(0)
+    assert get_status(fmu.component, 0, byref(status)) == 2  # fmi2Discard
+    fmu.terminate()  # the instance is not in the error state
+    fmu.freeInstance()
+    out = tmp_path / "ctl"
+    assert main(["export", str(ROOT / "examples" / "paper.toml"), "--target", "fmu", "--out",
+                 str(out), "--period", "1e-3", "--name", "ctl"]) == 0
+    with zipfile.ZipFile(out / "ctl.fmu") as z:
+        xml = z.read("modelDescription.xml").decode()
+    assert "<UnitDefinitions>" in xml and 'unit="rad"' in xml

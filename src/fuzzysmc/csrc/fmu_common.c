@@ -362,7 +362,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 { (void)vr; (void)o; (void)v; return n ? fmu_unsupported(c, "fmi2GetRealOutputDerivatives") : fmi2OK; }
 fmi2Status fmi2CancelStep(fmi2Component c) { return fmu_unsupported(c, "fmi2CancelStep"); }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
-{ (void)k; (void)v; return fmu_unsupported(c, "fmi2GetStatus"); }
+{ (void)k; (void)v; return c == NULL ? fmi2Error : fmi2Discard; }  /* no asynchronous step */
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
 {
     fmu_inst *m = (fmu_inst *)c;

@@ -442,7 +442,9 @@ def plant_fmu(plant: Plant, *, model_id: str = "fuzzysmc_plant", x0=None, step: 
     vr = value_references(variables)
     outputs = [(vr["y"] + a + 1, [a + 1]) for a in range(n)]
     derivs = [(vr["der"] + a + 1, None) for a in range(n)]
-    initial = outputs + [(vr["der"] + a + 1, list(range(1, n + 1))) for a in range(n)]
+    # InitialUnknowns ordered by index (FMI 2.0, fmi2ModelDescription.xsd); der(x) depends on
+    # the states, the inputs and the parameters: no dependencies attribute (all of them)
+    initial = sorted(outputs + [(vr["der"] + a + 1, None) for a in range(n)])
     guid = _guid(plant.c_source(), "me+cs", ",".join(map(repr, pvals)), repr(float(step)),
                  tableau.name, dist_c, ",".join(su + iu))
     xml = _model_description(("me", "cs"), model_id, guid, variables, outputs, derivs, initial,
@@ -486,10 +488,12 @@ static void fmu_dist(const fmu_inst *m, fz_real t, fz_real *d)
     fz_disturbance(&FMU_DIST, t, none, d);
     for (int a = 0; a < FZ_NU; a++) d[a] += m->v[FMU_VR_D + a];
 }}
-/* the plant's right-hand side at the instance's time, states and inputs */
+/* the plant's right-hand side at the instance's time, states and inputs; before the end of
+   initialisation with the parameters as set so far (fmu_start) */
 static void fmu_derivatives(fmu_inst *m, fz_real *der)
 {{
     fz_real d[FZ_NU];
+    if (m->mode == FMU_INSTANTIATED || m->mode == FMU_INIT) fmu_start(m);
     fmu_dist(m, m->time, d);
     fz_plant(m->time, m->v + FMU_VR_X, m->v + FMU_VR_U, d, m->p, der);
 }}

@@ -168,9 +168,10 @@ def _fmu(spec: ControllerSpec, *, prefix: str, period: float, precision: str = "
     c = controller_c(spec, period=period, prefix=prefix, precision=precision,
                      provenance=provenance)
     model = spec.model
-    inputs = model.input_names or tuple(f"u{a + 1}" for a in range(model.m))
     return {f"{prefix}.fmu": controller_fmu(c, state_names=model.state_names,
-                                            input_names=inputs)}
+                                            input_names=model.input_names,
+                                            state_units=model.state_units,
+                                            input_units=model.input_units)}
 
 
 def _plant_fmu(plant: Plant, *, prefix: str, x0=None, step: float = 1e-4,
