@@ -77,9 +77,13 @@ def _random_spec(seed: int, r: int, n: int, m: int, cdot: str) -> ControllerSpec
 def law_forms(paper):
     """Specs of every form of the law an export can carry: the written-out law from rule-pair
     products (the paper, C'x exact and none; m = 2), written out blended (C'x robust; m = 1, 2),
-    looping (C'x exact and none)."""
+    looping (C'x exact and none), and a sector model whose premise variables divide (maglev:
+    printed expressions in the unit's precision, divisions through fz_quot; found in review)."""
     cfg, spec = paper
-    forms = {"products-exact": spec,
+    mcfg = load_config(MAGLEV)
+    sector = smc_controller(mcfg.model, design_surface(mcfg.model, mcfg.design),
+                            replace(mcfg.controller, sample_period=PERIOD))
+    forms = {"products-exact": spec, "sector-maglev": sector,
              "products-none": replace(spec, options=replace(spec.options, cdot="none")),
              "blended-robust": replace(spec, options=replace(spec.options, cdot="robust")),
              "products-m2": _random_spec(7, r=2, n=3, m=2, cdot="exact"),
@@ -87,7 +91,8 @@ def law_forms(paper):
              "looping-exact": _random_spec(5, r=8, n=10, m=2, cdot="exact"),
              "looping-none": _random_spec(6, r=3, n=4, m=3, cdot="none")}
     unrolled = {k: loop_spec(None, s).unrolled for k, s in forms.items()}
-    assert unrolled == {"products-exact": True, "products-none": True, "blended-robust": True,
+    assert unrolled == {"products-exact": True, "sector-maglev": True,
+                        "products-none": True, "blended-robust": True,
                         "products-m2": True, "blended-m2": True, "looping-exact": False,
                         "looping-none": False}
     return forms
@@ -467,7 +472,9 @@ def test_the_export_builds_clean_with_strict_warnings_in_every_law_form(exports,
 #: b > a test, a literal constant (the boundary layer, checked below)
 _GUARDED = re.compile(r"/ (\(\(?\w+\)? \? \(?\w+\)? : 1\.0f?\)|\w+p0\b|(M|LU)\[k \* \d+ \+ k\]"
                       r"|\(1\.0f? \+ (e|expf?\(arg\))\)|\((2\.0f? \* )?p\[0\] \* p\[0\]\)"
-                      r"|\((b - a|d - c)\)|\((?P<literal>[\d.e+-]+)f?\))")
+                      r"|\((b - a|d - c)\)|\(p\[1\] - p\[0\]\)|\((?P<literal>[\d.e+-]+)f?\))")
+# (b - a), (d - c), (p[1] - p[0]): the spans of the trapezoid and linear memberships, constants
+# of the design that their parameter checks prove nonzero
 
 
 def test_no_division_before_its_guard(exports):
@@ -539,8 +546,10 @@ def test_one_exit_per_function_and_nothing_the_design_does_not_use(exports, law_
         assert emitted == fields, form
         for name in re.findall(r"static const fz_real (FZ_D_\w+)\[", source):
             assert re.search(rf"\b{name}\b", text.split(f"{name}[", 1)[1]), f"{form}: {name}"
-        assert "K" not in fields and ("Z" in fields) == ("none" not in form)
-        assert ("PC" in fields) == form.startswith("products")
+        spec = law_forms[form]
+        assert "K" not in fields and ("Z" in fields) == (spec.options.cdot != "none")
+        if not form.startswith("sector"):  # the forms named by how their law is written
+            assert ("PC" in fields) == form.startswith("products")
         step = functions["ctl_step"]
         assert "fz_law(&s->par" in step and not re.search(r"\bfz_in\s+\w+\s*=", step)
 
@@ -649,6 +658,13 @@ def test_the_float_controller_cross_compiles_for_a_cortex_m4f(exports, capsys):
     assert 0 < text < 16_384 and data == 0 and bss == 0  # no global state written
     assert 0 < stack["ctl_step"] < 1024
     assert "__aeabi_d" not in symbols  # single precision throughout
+    # a sector model's premises (printed expressions) are single precision too (review)
+    folder = exports["sector-maglev", "float"]
+    obj = folder / "ctl-m4.o"
+    proc = _run([arm, *STRICT, *ARM, "-c", "-o", obj, folder / "ctl.c"])
+    assert proc.returncode == 0, proc.stderr
+    symbols = _run([shutil.which("arm-none-eabi-nm") or "arm-none-eabi-nm", "-u", obj]).stdout
+    assert "__aeabi_d" not in symbols, symbols
 
 
 # -- item 5: C++ and -ffast-math ----------------------------------------------------------------

@@ -23,31 +23,82 @@ __all__ = ["c_lines", "c_expr", "CType", "CField", "CStruct", "FilledStruct", "f
            "real_literal"]
 
 
-def _printer():
+#: the <math.h> functions the printer may call and their unit-precision names (fz_base.h)
+UNIT_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+                  "asinh", "acosh", "atanh", "exp", "expm1", "log", "log1p", "log2", "log10",
+                  "sqrt", "cbrt", "pow", "hypot", "fabs")
+
+
+def _printer(unit: bool = False):
+    """The C99 printer; with ``unit``, for a generated unit of either precision: literals
+    ``FZ_R(...)``, maths ``fz_sin``..., and every division ``fz_quot(n, d, &fz_pok)``, which
+    never divides by zero and clears the caller's ``fz_pok`` there (fz_base.h)."""
+    import sympy as sp
     from sympy.printing.c import C99CodePrinter
 
     class _Printer(C99CodePrinter):
+        def _quot(self, num: str, den: str) -> str:
+            return f"fz_quot({num}, {den}, &fz_pok)" if unit else f"({num}/{den})"
+
         def _print_Pow(self, expr):
             exp = expr.exp
             if exp.is_Integer and 2 <= abs(int(exp)) <= 4:
                 base = f"({self._print(expr.base)})"
                 prod = "(" + "*".join([base] * abs(int(exp))) + ")"
-                return prod if int(exp) > 0 else f"(1.0/{prod})"
+                return prod if int(exp) > 0 else self._quot(self._print(sp.Float(1.0)), prod)
             if exp.is_Integer and int(exp) == -1:
-                return f"(1.0/({self._print(expr.base)}))"
+                return self._quot(self._print(sp.Float(1.0)), f"({self._print(expr.base)})")
+            if unit and exp == sp.Rational(1, 2):
+                return f"fz_sqrt({self._print(expr.base)})"
+            if unit:
+                return f"fz_pow({self._print(expr.base)}, {self._print(exp)})"
             return super()._print_Pow(expr)
+
+        def _print_Mul(self, expr):
+            if not unit:
+                return super()._print_Mul(expr)
+            num, den = [], []
+            for f in expr.as_ordered_factors():
+                if f.is_Pow and f.exp.is_Rational and f.exp.is_negative:
+                    den.append(sp.Pow(f.base, -f.exp))
+                else:
+                    num.append(f)
+            if not den:
+                return super()._print_Mul(expr)
+            return self._quot(self._print(sp.Mul(*num, evaluate=False)),
+                              self._print(sp.Mul(*den, evaluate=False)))
+
+        def _print_Float(self, expr):
+            text = super()._print_Float(expr)
+            return f"FZ_R({text})" if unit else text
+
+        def _print_Rational(self, expr):
+            if not unit:
+                return super()._print_Rational(expr)
+            return f"(FZ_R({int(expr.p)}.0)/FZ_R({int(expr.q)}.0))"  # a nonzero constant
+
+        def _print_NumberSymbol(self, expr):
+            return self._print_Float(sp.Float(expr.evalf(17), 17)) if unit else \
+                super()._print_NumberSymbol(expr)
 
     # constants as 17-digit literals: math.h's M_PI, M_E, M_SQRT2 ... are not C99 (undefined
     # under -std=c99 on glibc) and would stay double in a float build
-    return _Printer(settings={"strict": False, "math_macros": {}, "inline": True})
+    settings = {"strict": False, "math_macros": {}, "inline": True}
+    if unit:
+        settings["user_functions"] = {"Abs": "fz_fabs", **{f: f"fz_{f}" for f in UNIT_FUNCTIONS
+                                                          if f != "fabs"}}
+    return _Printer(settings=settings)
 
 
-def c_expr(expr, mapping: dict) -> str:
-    """One sympy expression as C99, with ``mapping`` {symbol: "x[0]", ...} applied first."""
+def c_expr(expr, mapping: dict, *, unit: bool = False) -> str:
+    """One sympy expression as C99, with ``mapping`` {symbol: "x[0]", ...} applied first.
+
+    ``unit``: for a generated unit of either precision (:func:`_printer`): its divisions clear
+    ``fz_pok``, which the unit declares where it uses the expression."""
     import sympy as sp
 
     repl = {s: sp.Symbol(name, real=True) for s, name in mapping.items()}
-    return _printer().doprint(sp.sympify(expr).xreplace(repl))
+    return _printer(unit).doprint(sp.sympify(expr).xreplace(repl))
 
 
 def c_lines(targets: list[str], exprs: list, mapping: dict, *, indent: str = "    ",

@@ -92,6 +92,9 @@ _UNARYOPS = (ast.USub, ast.UAdd)
 _C_FUNCTIONS = frozenset({"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
                           "tanh", "asinh", "acosh", "atanh", "exp", "expm1", "log", "log1p",
                           "log2", "log10", "sqrt", "cbrt", "fabs", "pow", "hypot"})
+#: what the printer's unit mode writes (fuzzysmc._ccode): unit-precision maths, FZ_R literals
+#: and the guarded division fz_quot(n, d, &fz_pok) (the only use of ``&``)
+_C_UNIT = frozenset({f"fz_{f}" for f in _C_FUNCTIONS} | {"FZ_R", "fz_quot"})
 #: the characters a cached C expression may hold (no backslash: no line splicing; no quote,
 #: brace, semicolon, hash or percent sign)
 _C_CHARS = re.compile(r"[A-Za-z0-9_ \t\n.+\-*/()?:<>!=&|,\[\]]*", re.A)
@@ -103,6 +106,7 @@ _C_TOKEN = re.compile(r"""\s*(?:
     (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
   | (?P<ref>[A-Za-z_]\w*)\s*\[\s*(?P<index>\d+)\s*\]
   | (?P<name>[A-Za-z_]\w*)
+  | (?P<pok>&fz_pok)\b
   | (?P<op>&&|\|\||<=|>=|==|!=|[-+*/()?:<>!,])
 )\s*""", re.X | re.A)
 
@@ -288,7 +292,8 @@ def check_c_expression(text: str, arrays: dict, names: frozenset = frozenset(),
             raise EntryError(f"{tok['ref']}[{tok['index']}] is outside the array (size "
                              f"{arrays[tok['ref']]})")
         name = tok["name"]
-        if name is not None and name not in names and name not in _C_FUNCTIONS and not (
+        if name is not None and name not in names and name not in _C_FUNCTIONS \
+                and name not in _C_UNIT and not (
                 temporaries and re.fullmatch(r"fz_t\d+", name)):
             raise EntryError(f"unknown identifier {name!r}")
 

@@ -35,6 +35,24 @@ typedef float fz_real;
 #define fz_hypot hypotf
 #define fz_tanh tanhf
 #define fz_sin sinf
+#define fz_cos cosf
+#define fz_tan tanf
+#define fz_asin asinf
+#define fz_acos acosf
+#define fz_atan atanf
+#define fz_atan2 atan2f
+#define fz_sinh sinhf
+#define fz_cosh coshf
+#define fz_asinh asinhf
+#define fz_acosh acoshf
+#define fz_atanh atanhf
+#define fz_log logf
+#define fz_log1p log1pf
+#define fz_log2 log2f
+#define fz_log10 log10f
+#define fz_expm1 expm1f
+#define fz_cbrt cbrtf
+#define fz_pow powf
 #if FLT_MANT_DIG != 24 || FLT_MAX_EXP != 128
 #error "fuzzysmc: float is not IEEE 754 binary32 (fz_finite reads its bits)"
 #endif
@@ -49,6 +67,24 @@ typedef double fz_real;
 #define fz_hypot hypot
 #define fz_tanh tanh
 #define fz_sin sin
+#define fz_cos cos
+#define fz_tan tan
+#define fz_asin asin
+#define fz_acos acos
+#define fz_atan atan
+#define fz_atan2 atan2
+#define fz_sinh sinh
+#define fz_cosh cosh
+#define fz_asinh asinh
+#define fz_acosh acosh
+#define fz_atanh atanh
+#define fz_log log
+#define fz_log1p log1p
+#define fz_log2 log2
+#define fz_log10 log10
+#define fz_expm1 expm1
+#define fz_cbrt cbrt
+#define fz_pow pow
 #if DBL_MANT_DIG != 53 || DBL_MAX_EXP != 1024
 #error "fuzzysmc: double is not IEEE 754 binary64 (fz_finite reads its bits)"
 #endif

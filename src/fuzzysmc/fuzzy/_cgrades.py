@@ -39,6 +39,9 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
     p = len(premises)
     lines = [f"static inline int {name}(const fz_real *restrict x, const fz_real *restrict par, "
              "fz_real *restrict h, fz_real *restrict dh)", "{"]
+    divides = any("&fz_pok" in src for src in premises)
+    if divides:  # a premise's division by zero makes the grades undefined (fz_quot)
+        lines.append("    int fz_pok = 1;")
     for j, src in enumerate(premises):
         lines.append(f"    const fz_real z{j} = {src};")
     for q, kind in enumerate(table.kinds):
@@ -73,5 +76,5 @@ def grades_c(name: str, table: GradeTable, premises: tuple[str, ...], r: int) ->
             lines.append(f"    dh[{i * p + j}] = (dw{i}_{j} - h[{i}] * dt{j}) * inv;")
     if p == 0:
         lines.append("    dh[0] = FZ_R(0.0);  /* no premises: no rates (dh has one slot) */")
-    lines += ["    return ok;", "}", ""]
+    lines += [f"    return {'ok && fz_pok' if divides else 'ok'};", "}", ""]
     return "\n".join(lines)

@@ -509,11 +509,12 @@ def _reduce(premises: list, max_premises: int | None, fix_below: float) -> tuple
 
 
 def _premise_code(exprs: list, X) -> tuple[str, ...]:
-    """Each g_j as a C99 expression in x[0..n-1] (for the generated closed loop and exports)."""
+    """Each g_j as a C99 expression in x[0..n-1] of the unit's precision, divisions guarded
+    (``fz_quot``: the grades are then undefined), for the closed loop and the exports."""
     from .._ccode import c_expr
 
     mapping = {s: f"x[{k}]" for k, s in enumerate(X)}
-    return tuple(c_expr(e, mapping) for e in exprs)
+    return tuple(c_expr(e, mapping, unit=True) for e in exprs)
 
 
 def _vertex_matrices(constant: dict, kept, fixed) -> tuple[np.ndarray, np.ndarray]:

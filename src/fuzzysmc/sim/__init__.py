@@ -10,6 +10,7 @@ from ._cgen import (
     LoopSpec,
     law_fields,
     law_unit,
+    quotient_c,
     sizes_c,
     stepper_source,
 )
@@ -57,6 +58,7 @@ __all__ = [
     "LAW_FIELDS",
     "law_unit",
     "law_fields",
+    "quotient_c",
     "DATA_ACCESS",
     "sizes_c",
     "law_data",

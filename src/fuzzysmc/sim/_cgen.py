@@ -31,7 +31,7 @@ from ._status import status_defines
 from ._unrolled_law import can_unroll, unrolled_fields, unrolled_law_c
 
 __all__ = ["LoopSpec", "FZ_IN", "FZ_OUT", "LAW_FIELDS", "DISTURBANCE_FIELDS", "render",
-           "law_unit", "law_fields", "DATA_ACCESS", "sizes_c", "switch_c", "cdef",
+           "law_unit", "law_fields", "DATA_ACCESS", "sizes_c", "switch_c", "cdef", "quotient_c",
            "stepper_source", "ENGINE_LAWS"]
 
 #: the laws the engine runs: the adaptive SMC (fz_law.h or written out) or a state feedback
@@ -210,6 +210,7 @@ def law_unit(spec: LoopSpec) -> str:
     (``fz_feedback.h``). Only what the law calls is emitted. The engine, the exported
     controller and its FMU all use it."""
     parts = [sigmoid_c()] if "fz_sig(" in spec.grades else []
+    parts += quotient_c(spec.grades)
     parts.append(spec.grades)
     if spec.controller == "feedback":
         parts.append(fixed_c("fz_feedback.h"))
@@ -222,6 +223,12 @@ def law_unit(spec: LoopSpec) -> str:
             parts.append(fixed_c("fz_rates.h"))
         parts.append(f"#define FZ_CDOT FZ_CDOT_{spec.cdot.upper()}\n" + fixed_c("fz_law.h"))
     return "\n".join(parts)
+
+
+def quotient_c(*texts: str) -> list[str]:
+    """``[fz_quot.h]`` when one of ``texts`` calls ``fz_quot`` (a printed expression that
+    divides: a sector model's premises), else ``[]`` (nothing unused is emitted)."""
+    return [fixed_c("fz_quot.h")] if any("fz_quot(" in t for t in texts) else []
 
 
 def _preamble(spec: LoopSpec, what: str) -> list[str]:
@@ -237,7 +244,8 @@ ENGINE_DIVISION = "#define FZ_UNGUARDED_DIVISORS"
 def render(spec: LoopSpec) -> str:
     """The whole C source of the closed loop ``spec``."""
     return "\n".join([ENGINE_DIVISION] + _preamble(spec, "closed loop") + [
-        FZ_IN.typedef(), FZ_OUT.typedef(), DATA_ACCESS, law_unit(spec), spec.plant,
+        FZ_IN.typedef(), FZ_OUT.typedef(), DATA_ACCESS, law_unit(spec),
+        *quotient_c(spec.plant), spec.plant,
         fixed_c("fz_disturbance.h"), tableau_c(get_integrator(spec.integrator)),
         fixed_c("fz_loop.c")])
 
@@ -253,5 +261,5 @@ def stepper_source(spec: LoopSpec) -> str:
     """C of ``fz_plant_step`` (``csrc/fz_stepper.c``): one step of the plant alone with u held,
     the stages of the engine's sampled-data loop (``spec.plant`` is the plant's C)."""
     return "\n".join(_preamble(spec, "plant stepper") + [
-        STEPPER_IN.typedef(), spec.plant, fixed_c("fz_disturbance.h"),
+        STEPPER_IN.typedef(), *quotient_c(spec.plant), spec.plant, fixed_c("fz_disturbance.h"),
         tableau_c(get_integrator(spec.integrator)), fixed_c("fz_stepper.c")])
