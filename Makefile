@@ -16,18 +16,18 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev,docs,fmi,control,solvers,campaign]"
 	touch $(STAMP)
 
+# the stamp is written once the compiler is there: a failed install is tried again next time
 $(CROSS_STAMP): $(STAMP)
 	@if command -v arm-none-eabi-gcc >/dev/null 2>&1; then \
-		echo "cross: arm-none-eabi-gcc found"; \
+		echo "cross: arm-none-eabi-gcc found"; touch $(CROSS_STAMP); \
 	elif command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
 		echo "cross: installing $(CROSS_PACKAGES)"; \
-		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-			$(CROSS_PACKAGES)) >/dev/null 2>&1 \
-		|| echo "cross: apt-get could not install $(CROSS_PACKAGES): the Cortex-M4F test will be skipped"; \
+		if (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			$(CROSS_PACKAGES)) >/dev/null 2>&1; then touch $(CROSS_STAMP); \
+		else echo "cross: apt-get could not install $(CROSS_PACKAGES): the Cortex-M4F test will be skipped"; fi; \
 	else \
 		echo "cross: no apt-get or not root: $(CROSS_PACKAGES) not installed, the Cortex-M4F test will be skipped"; \
 	fi
-	touch $(CROSS_STAMP)
 
 cross: $(CROSS_STAMP)
 

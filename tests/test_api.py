@@ -34,8 +34,8 @@ LAYERS = (
     ("cli", "__main__", "__init__"),
 )
 RANK = {name: k for k, names in enumerate(LAYERS) for name in names}
-SUBPACKAGES = ("fuzzy", "plants", "modeling", "design", "control", "sim", "analysis",
-               "campaign", "deploy", "config")
+SUBPACKAGES = ("fuzzy", "plants", "modeling", "design", "control", "guarantee", "sim",
+               "analysis", "campaign", "deploy", "config")
 
 
 def _layer_of(module: str) -> str:

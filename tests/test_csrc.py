@@ -245,3 +245,10 @@ def test_only_the_engine_divides_by_an_unguarded_divisor():
     assert "FZ_UNGUARDED_DIVISORS" not in law_unit(spec)  # the export's part of the C
     base = fixed_c("fz_base.h")
     assert "#define FZ_DIVISOR(ok, d) ((ok) ? (d) : FZ_R(1.0))" in base
+
+
+def test_a_run_that_stops_says_what_to_try():
+    """Each failure code carries what to try into the run's message (Status.remedy)."""
+    for s in Status:
+        text = s.message(t=1.5, steps=10, horizon=1.0, bound=1e3)
+        assert (("; try " + s.remedy) in text) == (s is not Status.OK) and s.meaning

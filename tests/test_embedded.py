@@ -771,3 +771,23 @@ def test_review_fixes_of_the_plant_and_controller_fmus(tmp_path):
     with zipfile.ZipFile(out / "ctl.fmu") as z:
         xml = z.read("modelDescription.xml").decode()
     assert "<UnitDefinitions>" in xml and 'unit="rad"' in xml
+
+
+@pytest.mark.parametrize("name", ["float", "math", "stdint", "fmi2Functions", "fmi2TypesPlatform"])
+def test_a_prefix_that_would_shadow_a_standard_header_is_refused(name):
+    """Review: ``<prefix>.h`` beside the FMI headers (``-I sources``) shadowed <float.h> or
+    fmi2Functions.h; such names are refused with the reason."""
+    from fuzzysmc.deploy import check_identifier
+
+    with pytest.raises(InputError, match="shadows"):
+        check_identifier(name)
+
+
+def test_a_loop_name_too_long_for_its_derived_prefixes_is_refused_before_the_design(
+        tmp_path, capsys):
+    """Review: the loop target derives <name>_ctl and <name>_plant; a 38-character name was
+    refused only after the LMI design had run. Now at the argument check (exit 2)."""
+    code = main(["export", str(ROOT / "examples" / "paper.toml"), "--target", "loop-fmu",
+                 "--out", str(tmp_path / "l"), "--period", "1e-3", "--name", "a" * 38])
+    err = capsys.readouterr().err
+    assert code == 2 and "_ctl" in err and not (tmp_path / "l").exists()

@@ -34,7 +34,7 @@ import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from xml.sax.saxutils import escape, quoteattr
+from xml.sax.saxutils import quoteattr
 
 from .._ccode import fixed_c, real_literal
 from ..design import Verdict
@@ -182,7 +182,7 @@ def _model_description(kinds: tuple[str, ...], model_id: str, guid: str, variabl
                   if step is not None else "")
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<fmiModelDescription fmiVersion="2.0" modelName="{model_id}" guid="{{{guid}}}" '
-            f'description="{escape(description)}" generationTool="fuzzysmc" '
+            f'description={quoteattr(description)} generationTool="fuzzysmc" '
             f'numberOfEventIndicators="0" variableNamingConvention="flat">\n'
             f"{iface}{unit_definitions(v.unit for v in variables)}{experiment}"
             "  <ModelVariables>\n" + "\n".join(rows) +

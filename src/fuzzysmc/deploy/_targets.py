@@ -75,6 +75,9 @@ class Target:
         that does not apply to this target. Checked before anything is designed or written.
     note : str
         What the CLI says after the names of the files written ("" for nothing).
+    suffixes : tuple of str
+        The prefixes the build derives from ``prefix`` (``{prefix}_ctl``...), checked with it
+        before anything is designed.
     """
 
     name: str
@@ -86,6 +89,7 @@ class Target:
     build: Callable[..., dict[str, str | bytes]]
     refuse: Callable[[Target, Mapping[str, object]], None] = _accepts_all
     note: str = ""
+    suffixes: tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.subject not in SUBJECTS:
@@ -103,6 +107,8 @@ class Target:
         from . import check_identifier
 
         check_identifier(prefix)
+        for suffix in self.suffixes:
+            check_identifier(prefix + suffix)
         return tuple(f.format(prefix=prefix) for f in self.files)
 
     def check(self, **given: object) -> None:
@@ -221,7 +227,7 @@ TARGETS: dict[str, Target] = {t.name: t for t in (
            "container FMU, one co-simulation FMU that fmpy.simulate_fmu runs",
            source="FMI 2.0 for co-simulation; FMPy's container FMU (fmpy.container_fmu)",
            subject="loop", files=("{prefix}.fmu",), default_prefix="fuzzysmc_loop",
-           build=_loop_fmu, refuse=_doubles_only,
+           build=_loop_fmu, refuse=_doubles_only, suffixes=("_ctl", "_plant"),
            note="FMI 2.0 co-simulation: python -m fmpy simulate FILE --output-interval T"),
     Target("plant-fmu", doc="the plant as an FMI 2.0 model-exchange and co-simulation FMU",
            source="FMI 2.0 for model exchange and for co-simulation (Modelica Association, "

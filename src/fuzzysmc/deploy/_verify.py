@@ -32,7 +32,8 @@ __all__ = ["PlantStepper", "fmu_closed_loop", "disturbance_at"]
 
 
 class PlantStepper:
-    """The engine's plant and disturbance, stepped by RK4 from Python.
+    """The engine's plant and disturbance, one integration step at a time (the C of
+    ``csrc/fz_stepper.c`` with the configured tableau), called from Python.
 
     Parameters
     ----------
@@ -85,10 +86,11 @@ def disturbance_at(dist: Disturbance, t: float, m: int) -> np.ndarray:
 
 
 def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, horizon: float,
-                    disturbance: Disturbance | None = None) -> dict:
+                    disturbance: Disturbance | None = None, integrator: str = "rk4") -> dict:
     """The two FMUs in closed loop under FMPy: the controller sampled every ``period`` (set x,
-    read u, DoStep), the plant integrated by RK4 with ``step`` (the engine's stages, u held,
-    the disturbance as an input).
+    read u, DoStep), the plant integrated with ``step`` by ``integrator`` (a tableau of
+    :data:`fuzzysmc.sim.INTEGRATORS`: the engine's stages, u held, the disturbance as an
+    input).
 
     Returns
     -------
@@ -102,6 +104,7 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
     from fmpy.fmi2 import FMU2Model, FMU2Slave
 
     hold, steps = _loop_counts(period, step, horizon)
+    tab = get_integrator(integrator)
     dist = disturbance or Disturbance()
     md_c = _description(controller_fmu, "controller_fmu", "coSimulation",
                         not_kind="modelExchange")
@@ -114,7 +117,7 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
                         modelIdentifier=md_c.coSimulation.modelIdentifier)
         pl = FMU2Model(guid=md_p.guid, unzipDirectory=dirs[1], instanceName="plant",
                        modelIdentifier=md_p.modelExchange.modelIdentifier)
-        return _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist)
+        return _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist, tab)
     finally:
         for d in dirs:
             shutil.rmtree(d, ignore_errors=True)
@@ -179,7 +182,7 @@ def _collecting_callbacks(log: list):
     return cb
 
 
-def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
+def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist, tab) -> dict:
     from ctypes import POINTER
 
     from fmpy.fmi1 import FMICallException
@@ -214,7 +217,6 @@ def _run_loop(ctl, pl, md_c, md_p, period, step, hold, steps, dist) -> dict:
         pxs = xs.ctypes.data_as(POINTER(fmi2Real))
         der = np.zeros(n)
         pder = der.ctypes.data_as(POINTER(fmi2Real))
-        tab = get_integrator("rk4")
         out_t, out_x, out_u = [], [], []
         u = np.zeros(len(u_in))
         d = np.zeros(len(d_in))

@@ -1,7 +1,7 @@
 """C emitter of the normalised grades h_i and dh_i/dz_j of a T-S model (eq. (2)).
 
-One function per model, ``static inline int NAME(const double *x, const double *par, double *h,
-double *dh)``: the distinct membership functions of the model's :class:`GradeTable` are
+One function per model, ``static inline int NAME(const fz_real *x, const fz_real *par,
+fz_real *h, fz_real *dh)``: the distinct membership functions of the model's :class:`GradeTable` are
 evaluated once each through their registry C form (:data:`fuzzysmc.fuzzy._membership.MEMBERSHIP_KINDS`),
 multiplied per rule (product t-norm), normalised; returns 0 where every weight is zero (or
 their sum is not a number), and never divides by zero (the sum is tested first). The

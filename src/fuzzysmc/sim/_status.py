@@ -50,14 +50,17 @@ class Status(enum.IntEnum):
 
     def message(self, *, t: float, steps: int = 0, horizon: float = 0.0,
                 bound: float = 0.0) -> str:
-        """The one-line message of a run that ended with this code at time ``t`` (s)."""
+        """The one-line message of a run that ended with this code at time ``t`` (s), with
+        what to try (:attr:`remedy`) when it did not complete."""
         if self is Status.OK:
             return f"completed {steps} steps to t = {horizon:g} s"
         if self is Status.BOUND_EXCEEDED:
-            return f"max |x_i| exceeded the bound {bound:g} at t = {t:.6g} s"
-        if self is Status.NOT_FINITE:
-            return f"state not finite at t = {t:.6g} s"
-        return f"controller undefined at t = {t:.6g} s ({self.meaning})"
+            what = f"max |x_i| exceeded the bound {bound:g} at t = {t:.6g} s"
+        elif self is Status.NOT_FINITE:
+            what = f"state not finite at t = {t:.6g} s"
+        else:
+            what = f"controller undefined at t = {t:.6g} s ({self.meaning})"
+        return f"{what}; try {self.remedy}"
 
 
 _OUTCOME = {Status.OK: Outcome.COMPLETED, Status.NOT_FINITE: Outcome.DIVERGED,

@@ -104,7 +104,7 @@ def _factor(e: _Lines, m: int, f: str) -> None:
 
 
 def _solve(e: _Lines, m: int, f: str, rhs: list[str], out: list[str]) -> None:
-    """``const double out = f^-1 rhs`` with the factors of :func:`_factor`."""
+    """``const fz_real out = f^-1 rhs`` with the factors of :func:`_factor`."""
     if m == 1:
         e(f"const fz_real {out[0]} = ({rhs[0]}) * {f}inv;")
         return
