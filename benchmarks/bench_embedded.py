@@ -17,20 +17,20 @@ c`` in double and float precision is compiled
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
-from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fuzzysmc import design_surface, load_config, smc_controller  # noqa: E402
+from _paper_export import arguments, paper_controller  # noqa: E402
+
 from fuzzysmc.deploy import controller_c  # noqa: E402
 from fuzzysmc.sim._cbuild import find_compiler  # noqa: E402
 
@@ -97,14 +97,8 @@ def _object(cc: str, flags: list[str], folder: Path, tag: str) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--calls", type=int, default=1_000_000)
-    args = ap.parse_args()
-    cfg = load_config(ROOT / "examples" / "paper.toml")
-    res = design_surface(cfg.model, cfg.design)
-    spec = smc_controller(cfg.model, res, replace(cfg.controller, sample_period=1e-3))
+    args = arguments(__doc__)
+    _, _, spec = paper_controller()
     cc, _ = find_compiler()
     arm = shutil.which("arm-none-eabi-gcc")
     rows = []

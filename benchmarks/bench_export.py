@@ -19,7 +19,6 @@ controller's step (the same C law plus the gain update).
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
@@ -31,10 +30,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
+from _paper_export import arguments, paper_controller  # noqa: E402
 
-from fuzzysmc import design_surface, load_config, simulate, smc_controller  # noqa: E402
+from fuzzysmc import simulate, smc_controller  # noqa: E402
 from fuzzysmc.deploy import controller_c, load_controller  # noqa: E402
 from fuzzysmc.sim._cbuild import find_compiler  # noqa: E402
 
@@ -69,14 +70,8 @@ int main(int argc, char **argv)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--calls", type=int, default=1_000_000)
-    args = ap.parse_args()
-    cfg = load_config(ROOT / "examples" / "paper.toml")
-    res = design_surface(cfg.model, cfg.design)
-    sampled = smc_controller(cfg.model, res, replace(cfg.controller, sample_period=1e-3))
+    args = arguments(__doc__)
+    cfg, res, sampled = paper_controller()
     c = controller_c(sampled, period=1e-3, prefix="bctl")
     cc, _ = find_compiler()
     with tempfile.TemporaryDirectory() as tmp:
