@@ -45,6 +45,8 @@ SWEEP_TARGETS = ("pdc", "surface")
 SWEEP_KEYS = (
     Key("parameters", "table", REQUIRED, "name = a list of values, or \"lo:step:hi\" (both "
         "ends included); matrix entries of [model] (and [plant.params]) may use the names. "
+        "A name that is also a [plant.params] entry is refused unless that entry uses it "
+        "(write J = \"J\" to sweep the plant's J). "
         "The grid is the product, the first parameter varying slowest."),
     Key("relaxations", "strings", REQUIRED, "Relaxations solved at every point.",
         choices=lambda: tuple(RELAXATIONS)),

@@ -45,7 +45,7 @@ from ..plants import Plant
 from ..sim import Disturbance, SimulationOptions
 from ._disturbance import disturbance_from_config
 from ._parse import check_keys, config_error, convert, lifted, read_table
-from ._plant import plant_from_table
+from ._plant import check_sweep_names, plant_from_table
 from ._sections import campaign_spec, claims_list, compare_options, paper_spec
 from ._sweep import sweep_spec
 
@@ -267,6 +267,7 @@ def _config_from_dict(raw: dict, path: str) -> Config:
     if "model" not in raw:
         raise ConfigError("missing section [model]", key="model")
     sweep, nominal = sweep_spec(raw.get("sweep"))
+    check_sweep_names(raw.get("plant"), nominal)
     plant, model, sector = _plant_and_model(raw, nominal)
     reference = _reference(raw.get("reference"), model)
     design = _options(DesignOptions, raw.get("design", {}), "design")

@@ -42,12 +42,36 @@ def plant_from_table(table: dict | None, names: dict | None = None) -> Plant | N
     params_table = table.get("params", {})
     if not isinstance(params_table, dict):
         raise ConfigError("expected a table", key="plant.params")
-    names = tuple(f.name for f in dataclasses.fields(cls.Params))
-    check_keys(params_table, names, "plant.params")
-    with lifted():
+    fields = tuple(f.name for f in dataclasses.fields(cls.Params))
+    check_keys(params_table, fields, "plant.params")
+    with lifted():  # a value may use the sweep's parameters (``names``), as an equations plant's
         values = {k: eval_number(v, key=f"plant.params.{k}", names=names)
                   for k, v in params_table.items()}
     return cls(cls.Params(**values))
+
+
+def check_sweep_names(table: dict | None, sweep_names) -> None:
+    """ConfigError when a sweep parameter has the name of a ``[plant.params]`` entry whose
+    value does not use it: the plant would stay at that value at every point of the sweep
+    (the silent case of issue «defaults»). Writing the entry as the sweep's name
+    (``J = "J"``) sweeps the plant's parameter."""
+    params = (table or {}).get("params") if isinstance(table, dict) else None
+    if not isinstance(params, dict):
+        return
+    for name in sweep_names:
+        if name in params and not (isinstance(params[name], str)
+                                   and name in _names_in(params[name])):
+            raise ConfigError(
+                f"is also a plant parameter ([plant.params] {name} = {params[name]!r}), which "
+                f"would stay at that value at every point of the sweep: write {name} = "
+                f"\"{name}\" there to sweep the plant's parameter, or name the sweep "
+                "parameter otherwise", key=f"sweep.parameters.{name}")
+
+
+def _names_in(text: str) -> set[str]:
+    import re
+
+    return set(re.findall(r"[A-Za-z_]\w*", text))
 
 
 def _equation_plant(table: dict, names: dict | None) -> EquationPlant:
