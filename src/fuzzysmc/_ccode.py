@@ -228,8 +228,7 @@ class CStruct:
         """
         import numpy as np
 
-        if len(values) != len(self.fields) or not all(n in values for n in self.names):
-            self._check_keys(values)
+        self._check_keys(values)
         cdata = ffi.new(f"{self.name} *")
         doubles = ffi.typeof("double[]")
         keep = []
@@ -265,8 +264,10 @@ class FilledStruct:
     arrays: tuple
 
 
+@functools.cache
 def fixed_c(name: str) -> str:
-    """The text of the fixed C file ``name`` shipped in ``fuzzysmc/csrc`` (package data)."""
+    """The text of the fixed C file ``name`` shipped in ``fuzzysmc/csrc`` (package data, read
+    once per process)."""
     from importlib.resources import files
 
     return files("fuzzysmc").joinpath("csrc", name).read_text(encoding="utf-8")

@@ -362,10 +362,7 @@ def _checked_tree(source: str, nargs: int) -> tuple[ast.Module, tuple[str, ...]]
             # (9**9**9**9): the printer folds constants, a forged entry could hang the load
             ok = isinstance(node.op, _BINOPS) and not any(
                 isinstance(side, ast.List | ast.Tuple) for side in (node.left, node.right)) \
-                and not (isinstance(node.left, ast.Constant | ast.BinOp | ast.UnaryOp)
-                         and isinstance(node.right, ast.Constant)
-                         and isinstance(node.op, ast.Pow | ast.Mult)
-                         and _constant_only(node))
+                and not (isinstance(node.op, ast.Pow | ast.Mult) and _constant_only(node))
         elif isinstance(node, ast.UnaryOp):
             ok = isinstance(node.op, _UNARYOPS)
         elif isinstance(node, ast.Call):

@@ -69,9 +69,18 @@ def check_sweep_names(table: dict | None, sweep_names) -> None:
 
 
 def _names_in(text: str) -> set[str]:
-    import re
+    """The names an expression of the config uses (none when it does not parse: reading the
+    value later reports that, naming its key)."""
+    import ast
 
-    return set(re.findall(r"[A-Za-z_]\w*", text))
+    from .._expr import parse
+    from ..errors import InputError
+
+    try:
+        tree = parse(text, "plant.params")
+    except InputError:
+        return set()
+    return {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
 
 
 def _equation_plant(table: dict, names: dict | None) -> EquationPlant:

@@ -42,7 +42,7 @@ from ..errors import InputError, SimulationError
 from ..plants import Plant
 from ..sim import COMPILER_FLAGS, NoCompilerError, find_compiler, quotient_c
 from ._c import ControllerC, check_identifier
-from ._units import derivative_unit, unit_definitions
+from ._units import derivative_unit, unit_definitions, units_of
 
 __all__ = ["controller_fmu", "plant_fmu", "FmuVariable", "fmi_headers", "value_references"]
 
@@ -247,11 +247,6 @@ def _outputs_of(variables, deps_of) -> list[tuple[int, list[int] | None]]:
     return [(k + 1, deps_of(v)) for k, v in enumerate(variables) if v.causality == "output"]
 
 
-def _units(units, size: int) -> tuple[str, ...]:
-    units = tuple(str(u) for u in (units or ()))
-    return units if len(units) == size else ("",) * size
-
-
 def controller_fmu(c: ControllerC, *, state_names, input_names, state_units=(),
                    input_units=()) -> bytes:
     """The exported controller ``c`` (double precision) as an FMI 2.0 co-simulation FMU (the
@@ -270,7 +265,7 @@ def controller_fmu(c: ControllerC, *, state_names, input_names, state_units=(),
         raise InputError("an FMU carries fmi2Real (double): export it in double precision",
                          name="precision")
     P, n, m = c.prefix, c.n, c.m
-    su, iu = _units(state_units, n), _units(input_units, m)
+    su, iu = units_of(state_units, n), units_of(input_units, m)
     variables = [FmuVariable(s, "input", "continuous", f"state {s}", 0.0, role="x", unit=u)
                  for s, u in zip(state_names, su, strict=True)]
     variables += [FmuVariable(u, "output", "continuous", f"control {u}", role="u", unit=un)
@@ -361,16 +356,9 @@ def _disturbance_c(disturbance) -> str:
     rule-weighted sinusoid: the plant has no grades)."""
     import numpy as np
 
-    from ..sim import STEPPER_IN, Disturbance, DisturbanceData
+    from ..sim import STEPPER_IN, DisturbanceData
 
-    dist = disturbance or Disturbance()
-    if dist.sinusoids.size and np.any(dist.sinusoids[:, 1] >= 0):
-        raise InputError("a rule-weighted disturbance needs the controller's grades: the "
-                         "plant FMU cannot carry it", name="disturbance")
-    if dist.noise_std > 0:
-        raise InputError("the plant FMU carries no noise (its realisation is the engine's)",
-                         name="disturbance")
-    data = DisturbanceData.of(dist, 0.0).fields()
+    data = DisturbanceData.without_grades(disturbance, what="the plant FMU").fields()
     arrays, values = [], {}
     for k, v in data.items():
         if isinstance(v, np.ndarray):
@@ -422,8 +410,8 @@ def plant_fmu(plant: Plant, *, model_id: str = "fuzzysmc_plant", x0=None, step: 
     x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
     pnames = plant.param_names()
     pvals = plant.param_vector()
-    su = _units(getattr(plant, "state_units", ()), n)
-    iu = _units(getattr(plant, "input_units", ()), m)
+    su = units_of(getattr(plant, "state_units", ()), n)
+    iu = units_of(getattr(plant, "input_units", ()), m)
     variables = [FmuVariable(s, "local", "continuous", f"state {s}", float(x0[a]), "exact",
                              role="x", unit=u)
                  for a, (s, u) in enumerate(zip(plant.state_names, su, strict=True))]

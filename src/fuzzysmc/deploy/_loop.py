@@ -32,16 +32,12 @@ from ..plants import Plant
 from ..sim import steps_per_period
 from ._c import check_identifier, controller_c
 from ._fmu import FmuVariable, _guid, _model_description, controller_fmu, plant_fmu
+from ._units import units_of
 
 __all__ = ["closed_loop_fmu", "CONTAINER_ID"]
 
 #: the model identifier of FMPy's container FMU (its binary's name)
 CONTAINER_ID = "container_fmu"
-
-
-def _names(model) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    inputs = model.input_names or tuple(f"u{a + 1}" for a in range(model.m))
-    return tuple(model.state_names), tuple(inputs)
 
 
 def closed_loop_fmu(spec, plant: Plant, *, period: float, step: float, horizon: float,
@@ -100,7 +96,7 @@ def closed_loop_fmu(spec, plant: Plant, *, period: float, step: float, horizon: 
     from fmpy import read_model_description
 
     model = spec.model
-    states, inputs = _names(model)
+    states, inputs = model.state_names, model.input_names  # a TSModel always names them
     c = controller_c(spec, period=period, prefix=f"{prefix}_ctl", precision="double",
                      provenance=provenance)
     ctl_bytes = controller_fmu(c, state_names=states, input_names=inputs,
@@ -108,8 +104,8 @@ def closed_loop_fmu(spec, plant: Plant, *, period: float, step: float, horizon: 
     plant_bytes = plant_fmu(plant, model_id=f"{prefix}_plant", x0=x0, step=step,
                             integrator=integrator, disturbance=disturbance)
     guid = _guid(ctl_bytes.hex(), plant_bytes.hex(), repr(float(period)), repr(float(horizon)))
-    su = tuple(getattr(plant, "state_units", ())) or ("",) * plant.n
-    iu = tuple(getattr(plant, "input_units", ())) or ("",) * plant.m
+    su = units_of(getattr(plant, "state_units", ()), plant.n)
+    iu = units_of(getattr(plant, "input_units", ()), plant.m)
     with tempfile.TemporaryDirectory(prefix="fuzzysmc-loop-") as tmp:
         tmp = Path(tmp)
         paths = {"controller": tmp / f"{prefix}_ctl.fmu", "plant": tmp / f"{prefix}_plant.fmu"}

@@ -14,7 +14,7 @@ import math
 import re
 from xml.sax.saxutils import quoteattr
 
-__all__ = ["base_unit", "unit_definitions", "derivative_unit"]
+__all__ = ["base_unit", "unit_definitions", "derivative_unit", "units_of"]
 
 _BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 #: SI symbols and derived units: (exponents by _BASE, factor)
@@ -89,3 +89,10 @@ def unit_definitions(units) -> str:
         rows.append(f"    <Unit name={quoteattr(name)}>\n{inner}"
                     f"      <DisplayUnit name={quoteattr(name)}/>\n    </Unit>")
     return "  <UnitDefinitions>\n" + "\n".join(rows) + "\n  </UnitDefinitions>\n"
+
+
+def units_of(units, size: int) -> tuple[str, ...]:
+    """``size`` unit names: ``units`` as strings, or empty ones when it does not give one per
+    variable (a plant or model without units)."""
+    units = tuple(str(u) for u in (units or ()))
+    return units if len(units) == size else ("",) * size

@@ -46,13 +46,7 @@ class PlantStepper:
 
     def __init__(self, plant: Plant, disturbance: Disturbance | None, r: int,
                  integrator: str = "rk4"):
-        dist = disturbance or Disturbance()
-        if dist.sinusoids.size and np.any(dist.sinusoids[:, 1] >= 0):
-            raise InputError("rule-weighted disturbances need the controller's grades",
-                             name="disturbance")
-        if dist.noise_std > 0:
-            raise InputError("the stepper has no noise (its realisation is the engine's)",
-                             name="disturbance")
+        data = DisturbanceData.without_grades(disturbance, what="the plant stepper")
         spec = LoopSpec(n=plant.n, m=plant.m, r=r, p=0, controller="smc", cdot="none",
                         switching="sign", grades="", plant=plant.c_source(),
                         integrator=integrator)
@@ -61,7 +55,7 @@ class PlantStepper:
 
         self.ffi = cffi_for(STEPPER_CDEF)
         self.n, self.m = plant.n, plant.m
-        self._D = STEPPER_IN.fill(self.ffi, DisturbanceData.of(dist, 0.0).fields())
+        self._D = STEPPER_IN.fill(self.ffi, data.fields())
         self.D = self._D.cdata
         self.p = np.ascontiguousarray(plant.param_vector(), dtype=float)
 
@@ -105,6 +99,7 @@ def fmu_closed_loop(controller_fmu, plant_fmu, *, period: float, step: float, ho
 
     hold, steps = _loop_counts(period, step, horizon)
     tab = get_integrator(integrator)
+    DisturbanceData.without_grades(disturbance, what="the FMU master loop")  # refuses
     dist = disturbance or Disturbance()
     md_c = _description(controller_fmu, "controller_fmu", "coSimulation",
                         not_kind="modelExchange")

@@ -131,6 +131,25 @@ class DisturbanceData:
             self.steps, self.noise if noise is None else np.asarray(noise, dtype=float),
             self.hold, self.channel)
 
+    @classmethod
+    def without_grades(cls, dist: Disturbance | None, *, what: str) -> DisturbanceData:
+        """The realisation of ``dist`` for a plant that runs without the controller's grades
+        and without the engine's noise realisation (``what``: the plant FMU, the stepper...).
+
+        Raises
+        ------
+        InputError
+            For a rule-weighted sinusoid or noise, saying that ``what`` cannot carry it.
+        """
+        data = cls.of(dist or Disturbance(), 0.0)
+        if data.rule_weighted:
+            raise InputError(f"a rule-weighted disturbance needs the controller's grades: "
+                             f"{what} cannot carry it", name="disturbance")
+        if (dist or Disturbance()).noise_std > 0:
+            raise InputError(f"{what} carries no noise (its realisation is the engine's)",
+                             name="disturbance")
+        return data
+
     @property
     def rule_weighted(self) -> bool:
         """A sinusoid weighted by a rule's grade: the loop needs the grades at every stage."""
