@@ -791,3 +791,19 @@ def test_a_loop_name_too_long_for_its_derived_prefixes_is_refused_before_the_des
                  "--out", str(tmp_path / "l"), "--period", "1e-3", "--name", "a" * 38])
     err = capsys.readouterr().err
     assert code == 2 and "_ctl" in err and not (tmp_path / "l").exists()
+
+
+def test_a_plant_without_the_controllers_grades_refuses_what_it_cannot_carry(tmp_path):
+    """Read of the change: the FMU master loop applied a rule-weighted sinusoid at full
+    amplitude and dropped noise without a word; it refuses both now, as the plant FMU and the
+    stepper do (one check: DisturbanceData.without_grades)."""
+    from fuzzysmc.deploy import fmu_closed_loop
+    from fuzzysmc.sim import Disturbance
+
+    weighted = Disturbance(np.array([[0, 1, 0.1, 2.0, 0.0]]))
+    noisy = Disturbance(noise_std=0.1)
+    for dist, why in ((weighted, "rule-weighted"), (noisy, "no noise")):
+        with pytest.raises(InputError, match=why) as exc:
+            fmu_closed_loop(tmp_path / "c.fmu", tmp_path / "p.fmu", period=1e-3, step=1e-4,
+                            horizon=0.01, disturbance=dist)
+        assert "the FMU master loop" in str(exc.value)
